@@ -5,16 +5,17 @@
 // The host appends one entry-point file: shaders/rk4_entry.wgsl (portable) or
 // shaders/rk4_entry_subgroup.wgsl (table reads shared through subgroup broadcasts).
 //
-// This is the line-for-line GPU twin of `src/integrators/kernel.rs::advance` with W = 1
-// (same node indexing, stage nodes, backlash law, observe, record window, blocked + Kahan sums,
-// Poincaré ring, divergence check). Keep the two in sync.
-// Struct layouts mirror `src/model/layout.rs` (LaneParams<f32>, LaneState<f32>, ChunkUniform):
-// keep them in sync; `tests/gpu.rs` checks the sizes through naga.
+// `src/integrators/kernel.rs::advance` has this file's structure (with W lanes per block): the
+// same node indexing and stage nodes, backlash law, observe, segmented stepping to cycle ends,
+// force reuse on recorded steps, record window, blocked + Kahan sums, Poincaré ring and
+// divergence rule; a test compares the f32 CPU engine with this kernel on lavapipe.
+// Struct layouts come from `src/model/layout.rs` through the generated prelude.
 //
 // Equation (mesh-period time τ, q = x_d in µm, ' = d/dτ):
 //   q'' = a·(f − Σ_j κ_j(φ)·g(q + A·cos 2πφ + e_j(φ))) − b·q'
 //   g(u) = max(u, 0) + min(u + δ, 0)
-// Step k runs from phase k/M to (k+1)/M; its RK4 stages read table nodes 2k, 2k+1, 2k+2 (mod 2M).
+// Step k (phase index ph = k mod M) runs from phase ph/M to (ph+1)/M; its RK4 stages read
+// table nodes 2ph, 2ph+1, 2ph+2 of a table of 2M + 1 nodes.
 //
 // Performance notes (datacentre GPUs as well as lavapipe):
 // - The host pads every table's lane group to a multiple of the workgroup size, so all lanes of
@@ -44,67 +45,10 @@ override SLOTS: u32 = 3u;
 // Set by the host per pipeline: on SIMD-on-CPU drivers (lavapipe) a uniform-buffer gather is
 // several times cheaper than a storage-buffer one; on GPUs both are uniform broadcasts.
 override TABLES_IN_UNIFORM: bool = false;
-// vec4s in the uniform table copy (64 KiB); the host lowers it to the adapter's uniform-binding
-// limit when that is smaller (the one line of this file it rewrites).
-const UNIFORM_TABLE_VEC4S: u32 = 4096u;
-
-const MAX_PERIOD: u32 = 16u;
-// Contact codes (layout.rs `contact`).
-const DRIVE: u32 = 0u;
-const SEPARATED: u32 = 1u;
-const BACK: u32 = 2u;
-// Status codes (layout.rs `status`).
-const STATUS_DIVERGED: u32 = 1u;
-// layout.rs DIVERGED_UM.
-const DIVERGED_UM: f32 = 1.0e6;
-
-// Sizes checked against layout.rs by tests/gpu.rs (naga layouter): 32, 36 and 200 bytes.
-struct ChunkUniform {
-    step_begin: u32,
-    step_end: u32,
-    steps_per_mesh: u32,
-    record_begin: u32,
-    lane_count: u32,
-    row_lanes: u32,
-    // RK4 step h = 1/M and h/6, rounded on the host exactly as the CPU kernel does.
-    step_size: f32,
-    step_sixth: f32,
-}
-
-struct LaneParams {
-    stiffness_gain: f32,
-    damping_gain: f32,
-    load_um: f32,
-    backlash_um: f32,
-    ste_amplitude_um: f32,
-    dte0_um: f32,
-    velocity0: f32,
-    table: u32,
-    slots: u32,
-}
-
-struct LaneState {
-    q: f32,
-    v: f32,
-    shift: f32,
-    sum: f32,
-    sum_c: f32,
-    sumsq: f32,
-    sumsq_c: f32,
-    cyc_sum: f32,
-    cyc_sumsq: f32,
-    min_um: f32,
-    max_um: f32,
-    max_force: f32,
-    ring: array<f32, 16>,
-    maxdiff: array<f32, 16>,
-    n_separated: u32,
-    n_back: u32,
-    n_impacts: u32,
-    contact: u32,
-    poincare: u32,
-    status: u32,
-}
+// The shared structs (ChunkUniform, LaneParams, LaneState, Node), the constants (MAX_PERIOD,
+// contact and status codes, DIVERGED_UM, NODE_VEC4S, UNIFORM_TABLE_VEC4S) and `unpack_node`
+// are not declared here: the host prepends the prelude generated from src/model/layout.rs
+// (`wgsl_prelude`; shaders/layout.wgsl is a checked-in copy for readers).
 
 // Binding 0: which steps this dispatch takes, and the 2-D grid's row width.
 @group(0) @binding(0) var<uniform> chunk: ChunkUniform;
@@ -118,12 +62,6 @@ struct LaneState {
 // Binding 4: the same tables in a uniform buffer when they fit (TABLES_IN_UNIFORM), else unused.
 @group(0) @binding(4) var<uniform> utables: array<vec4<f32>, UNIFORM_TABLE_VEC4S>;
 
-struct Node {
-    k: vec3<f32>,
-    e: vec3<f32>,
-    c: f32,
-}
-
 struct Lane {
     a: f32,
     b: f32,
@@ -136,13 +74,13 @@ fn load_node(table_base: u32, n: u32) -> Node {
     var lo: vec4<f32>;
     var hi: vec4<f32>;
     if (TABLES_IN_UNIFORM) {
-        lo = utables[table_base + 2u * n];
-        hi = utables[table_base + 2u * n + 1u];
+        lo = utables[table_base + NODE_VEC4S * n];
+        hi = utables[table_base + NODE_VEC4S * n + 1u];
     } else {
-        lo = tables[table_base + 2u * n];
-        hi = tables[table_base + 2u * n + 1u];
+        lo = tables[table_base + NODE_VEC4S * n];
+        hi = tables[table_base + NODE_VEC4S * n + 1u];
     }
-    return Node(lo.xyz, vec3<f32>(lo.w, hi.x, hi.y), hi.z);
+    return unpack_node(lo, hi);
 }
 
 // The backlash law g(u) for total backlash δ ≥ 0, branch-free.
@@ -279,7 +217,7 @@ struct NodePair {
 // every workgroup with valid lanes, so every invocation that gets here is a lane of the batch.
 fn integrate(first: u32, i: u32, lane: u32) {
     let m = chunk.steps_per_mesh;
-    let table_base = params[first].table * (4u * m + 2u);
+    let table_base = params[first].table * (2u * m + 1u) * NODE_VEC4S;
     let lp = params[i];
     let p = Lane(lp.stiffness_gain, lp.damping_gain, lp.load_um, lp.backlash_um, lp.ste_amplitude_um);
 

@@ -14,17 +14,18 @@ fn table_float(f: u32) -> f32 {
     return tables[f >> 2u][f & 3u];
 }
 
+// Float i of a node lives in invocation i of the subgroup.
 fn broadcast_node(x: f32) -> Node {
-    return Node(
-        vec3<f32>(subgroupBroadcast(x, 0u), subgroupBroadcast(x, 1u), subgroupBroadcast(x, 2u)),
-        vec3<f32>(subgroupBroadcast(x, 3u), subgroupBroadcast(x, 4u), subgroupBroadcast(x, 5u)),
-        subgroupBroadcast(x, 6u),
-    );
+    return node_from_floats(array<f32, 8>(
+        subgroupBroadcast(x, 0u), subgroupBroadcast(x, 1u), subgroupBroadcast(x, 2u),
+        subgroupBroadcast(x, 3u), subgroupBroadcast(x, 4u), subgroupBroadcast(x, 5u),
+        subgroupBroadcast(x, 6u), subgroupBroadcast(x, 7u),
+    ));
 }
 
 fn load_step(table_base: u32, n: u32, lane: u32) -> NodePair {
-    let f = (table_base + 2u * n) * 4u + (lane & 7u);
-    return NodePair(broadcast_node(table_float(f)), broadcast_node(table_float(f + 8u)));
+    let f = (table_base + NODE_VEC4S * n) * 4u + (lane % NODE_STRIDE);
+    return NodePair(broadcast_node(table_float(f)), broadcast_node(table_float(f + NODE_STRIDE)));
 }
 
 @compute @workgroup_size(WG)

@@ -515,7 +515,7 @@ fn more_than_65535_steps_per_lane_match_the_cpu() {
         );
         assert_eq!(g.n_separated, c.n_separated, "lane {i}");
         // The final state lies on the CPU's periodic orbit at the same phase.
-        let amp = c.max - c.min;
+        let amp = c.max_um - c.min_um;
         assert!(
             (g.q - c.q).abs() <= 1e-3 * amp,
             "lane {i}: q cpu {} gpu {}",
@@ -652,7 +652,7 @@ fn many_tables_small_batches_and_input_order() {
     let got = gpu.run(&batch, &Control::default()).unwrap();
     let cpu = cpu64(&batch);
     for (i, (c, g)) in cpu.iter().zip(&got).enumerate() {
-        let amp = (c.max - c.min).max(1e-2);
+        let amp = (c.max_um - c.min_um).max(1e-2);
         assert!(
             (c.q - g.q).abs() < 1e-4 * amp.max(c.q.abs()),
             "lane {i}: cpu {} gpu {}",

@@ -539,8 +539,8 @@ fn diverged_lanes_have_empty_metrics() {
     let state = LaneState::<f64> {
         status: status::DIVERGED,
         q: f64::NAN,
-        min: f64::NAN,
-        max: f64::NAN,
+        min_um: f64::NAN,
+        max_um: f64::NAN,
         ..Default::default()
     };
     let cells = gearsweep::sweep::output::row(&plan, 3, None, &plan.lane(3), &state);

@@ -58,7 +58,7 @@ pub const SPEED_COLUMNS: [&str; 4] = [
 /// Columns that are pure outputs of a simulation: they never count as an unfixed swept column
 /// (unless nothing else explains why a cell holds several rows).
 fn is_output_column(name: &str) -> bool {
-    name == "point_id" || name == "converged" || crate::model::RESPONSE_METRIC_NAMES.contains(&name)
+    crate::sweep::columns::is_output_column(name)
 }
 
 /// Relative tolerance for numeric equality (filters, grouping of axis values).

@@ -91,8 +91,8 @@ fn run_blocks<T: Real, const W: usize>(
 ) -> Result<Vec<LaneState<f64>>> {
     let sched = batch.schedule;
     sched.validate()?;
-    let tlen = batch.table_len();
-    let tables: Vec<T> = batch.table_data().into_iter().map(T::from_f64).collect();
+    let tlen = batch.kernel_table_len();
+    let tables: Vec<T> = batch.kernel_tables(0..batch.tables.len());
     // Group lanes by table so each block shares one table; pad the last block of a group.
     let mut order: Vec<usize> = (0..batch.lanes.len()).collect();
     order.sort_by_key(|&i| batch.lanes[i].table);
@@ -250,7 +250,9 @@ pub fn trajectory(
 ) {
     let bp = BlockParams::<f64, 1>::new(std::slice::from_ref(p));
     let (mut q, mut v) = ([p.dte0_um], [p.velocity0]);
-    let h = 1.0 / steps_per_mesh as f64;
+    let (h, sixth) = kernel::step_sizes::<f64>(steps_per_mesh);
+    // The kernel table: 2M + 1 nodes (node 2M repeats node 0).
+    let table: Vec<f64> = table.iter().chain(&table[..NODE_STRIDE]).copied().collect();
     let emit = |k: u32, q: f64, v: f64, node: &[f64], f: &mut dyn FnMut(Sample)| {
         let (force, st) = kernel::observe::<f64, 3, 1>(&[q], node, &bp);
         f(Sample {
@@ -264,8 +266,8 @@ pub fn trajectory(
     };
     emit(0, q[0], v[0], &table[0..NODE_STRIDE], &mut f);
     for k in 0..total_steps {
-        let nodes = kernel::step_nodes(table, steps_per_mesh, k);
-        kernel::rk4_step::<f64, 3, 1>(&mut q, &mut v, nodes, &bp, h);
+        let nodes = kernel::step_nodes(&table, k % steps_per_mesh);
+        kernel::rk4_step::<f64, 3, 1>(&mut q, &mut v, nodes, &bp, h, sixth);
         if (k + 1) % every.max(1) == 0 {
             emit(k + 1, q[0], v[0], nodes[2], &mut f);
         }

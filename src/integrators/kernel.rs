@@ -1,16 +1,24 @@
 //! The RK4 kernel of the seed paper's equation of motion, written once, generic over the
 //! scalar (f32/f64), the number of tooth-pair slots `S` and the block width `W` (lanes that
 //! step together and share the stiffness phase, so the inner lane loops vectorise).
-//! `shaders/rk4.wgsl` is the line-for-line GPU twin of [`advance`] with W = 1: keep them in sync.
+//!
+//! [`advance`] has the structure of `shaders/rk4.wgsl`'s `integrate` (W = 1 there): the same
+//! 2M + 1-node tables, steps in segments that end at a mesh-cycle boundary (per-cycle work —
+//! divergence test, cycle sums, Poincaré sample — outside the step loop), the tooth force at a
+//! recorded step's start reused from the previous step's observation, the same divergence
+//! rule ([`diverged`]) and the same member names. The f32 CPU engine and the shader agree to
+//! rounding (a test compares them on lavapipe).
 //!
 //! Equation (mesh-period time τ, q = x_d in µm, ' = d/dτ):
 //!   q'' = a·(f − Σ_j κ_j(φ)·g(q + A·cos 2πφ + e_j(φ))) − b·q'
 //!   g(u) = max(u, 0) + min(u + δ, 0)     (contact u > 0 / separation −δ ≤ u ≤ 0 / back flank u < −δ)
-//! Step k runs from phase k/M to (k+1)/M; RK4 stages read table nodes 2k, 2k+1, 2k+2 (mod 2M).
+//! Step k (phase index ph = k mod M) runs from phase ph/M to (ph+1)/M; its RK4 stages read
+//! table nodes 2ph, 2ph+1, 2ph+2.
 
 use super::real::Real;
 use crate::model::layout::{
-    contact, status, LaneParams, LaneState, DIVERGED_UM, MAX_PERIOD, NODE_STRIDE,
+    contact, status, LaneParams, LaneState, DIVERGED_UM, MAX_PERIOD, NODE_COS, NODE_GAP,
+    NODE_KAPPA, NODE_STRIDE,
 };
 
 /// The backlash law g(u) for total backlash δ ≥ 0, branch-free.
@@ -43,7 +51,27 @@ impl<T: Real, const W: usize> BlockParams<T, W> {
     }
 }
 
-/// Acceleration q'' of every lane at one table node.
+/// Elastic tooth force Σ κ_j g(u_j) of every lane at one table node (shader `tooth_force`).
+#[inline(always)]
+pub fn tooth_force<T: Real, const S: usize, const W: usize>(
+    q: &[T; W],
+    node: &[T],
+    p: &BlockParams<T, W>,
+) -> [T; W] {
+    let c = node[NODE_COS];
+    let mut out = [T::ZERO; W];
+    for l in 0..W {
+        let base = q[l] + p.ste[l] * c;
+        let mut f = T::ZERO;
+        for j in 0..S {
+            f += node[NODE_KAPPA + j] * backlash(base + node[NODE_GAP + j], p.d[l]);
+        }
+        out[l] = f;
+    }
+    out
+}
+
+/// Acceleration q'' of every lane at one table node (shader `accel`).
 #[inline(always)]
 fn accel<T: Real, const S: usize, const W: usize>(
     q: &[T; W],
@@ -51,27 +79,19 @@ fn accel<T: Real, const S: usize, const W: usize>(
     node: &[T],
     p: &BlockParams<T, W>,
 ) -> [T; W] {
-    let c = node[6];
-    let mut out = [T::ZERO; W];
-    for l in 0..W {
-        let base = q[l] + p.ste[l] * c;
-        let mut f = T::ZERO;
-        for j in 0..S {
-            f += node[j] * backlash(base + node[3 + j], p.d[l]);
-        }
-        out[l] = p.a[l] * (p.f[l] - f) - p.b[l] * v[l];
-    }
-    out
+    let f = tooth_force::<T, S, W>(q, node, p);
+    std::array::from_fn(|l| p.a[l] * (p.f[l] - f[l]) - p.b[l] * v[l])
 }
 
-/// Elastic tooth force Σ κ_j g(u_j) \[µm of k_m deflection\] and contact state at one node.
+/// Elastic tooth force Σ κ_j g(u_j) \[µm of k_m deflection\] and contact state at one node
+/// (shader `observe`).
 #[inline(always)]
 pub fn observe<T: Real, const S: usize, const W: usize>(
     q: &[T; W],
     node: &[T],
     p: &BlockParams<T, W>,
 ) -> ([T; W], [u32; W]) {
-    let c = node[6];
+    let c = node[NODE_COS];
     let mut force = [T::ZERO; W];
     let mut state = [0u32; W];
     for l in 0..W {
@@ -80,9 +100,9 @@ pub fn observe<T: Real, const S: usize, const W: usize>(
         let mut drive = false;
         let mut back = false;
         for j in 0..S {
-            let u = base + node[3 + j];
-            f += node[j] * backlash(u, p.d[l]);
-            let on = node[j] > T::ZERO;
+            let u = base + node[NODE_GAP + j];
+            f += node[NODE_KAPPA + j] * backlash(u, p.d[l]);
+            let on = node[NODE_KAPPA + j] > T::ZERO;
             drive |= on & (u > T::ZERO);
             back |= on & (u < -p.d[l]);
         }
@@ -98,19 +118,22 @@ pub fn observe<T: Real, const S: usize, const W: usize>(
     (force, state)
 }
 
-/// One classical RK4 step of size h = 1/M for every lane of the block.
+/// One classical RK4 step of size h = 1/M for every lane of the block, given the tooth force
+/// at the step's start `f1` (shader `rk4_step_from`).
 #[inline(always)]
-pub fn rk4_step<T: Real, const S: usize, const W: usize>(
+#[allow(clippy::too_many_arguments)]
+pub fn rk4_step_from<T: Real, const S: usize, const W: usize>(
     q: &mut [T; W],
     v: &mut [T; W],
+    f1: &[T; W],
     nodes: [&[T]; 3],
     p: &BlockParams<T, W>,
     h: T,
+    sixth: T,
 ) {
     let two = T::from_f64(2.0);
     let half = h * T::from_f64(0.5);
-    let sixth = h / T::from_f64(6.0);
-    let a1 = accel::<T, S, W>(q, v, nodes[0], p);
+    let a1: [T; W] = std::array::from_fn(|l| p.a[l] * (p.f[l] - f1[l]) - p.b[l] * v[l]);
     let q2: [T; W] = std::array::from_fn(|l| q[l] + half * v[l]);
     let v2: [T; W] = std::array::from_fn(|l| v[l] + half * a1[l]);
     let a2 = accel::<T, S, W>(&q2, &v2, nodes[1], p);
@@ -126,17 +149,39 @@ pub fn rk4_step<T: Real, const S: usize, const W: usize>(
     }
 }
 
-/// The three table nodes read by step `k` (phases k/M, (k+½)/M, (k+1)/M).
+/// One classical RK4 step of size h = 1/M for every lane of the block (shader `rk4_step`).
 #[inline(always)]
-pub fn step_nodes<T>(table: &[T], steps_per_mesh: u32, k: u32) -> [&[T]; 3] {
-    let nodes = 2 * steps_per_mesh as usize;
-    let n0 = 2 * (k % steps_per_mesh) as usize;
-    let n2 = (n0 + 2) % nodes;
-    [
-        &table[n0 * NODE_STRIDE..(n0 + 1) * NODE_STRIDE],
-        &table[(n0 + 1) * NODE_STRIDE..(n0 + 2) * NODE_STRIDE],
-        &table[n2 * NODE_STRIDE..(n2 + 1) * NODE_STRIDE],
-    ]
+pub fn rk4_step<T: Real, const S: usize, const W: usize>(
+    q: &mut [T; W],
+    v: &mut [T; W],
+    nodes: [&[T]; 3],
+    p: &BlockParams<T, W>,
+    h: T,
+    sixth: T,
+) {
+    let f1 = tooth_force::<T, S, W>(q, nodes[0], p);
+    rk4_step_from::<T, S, W>(q, v, &f1, nodes, p, h, sixth);
+}
+
+/// The RK4 step h = 1/M and h/6 in `T`, rounded as the host rounds the shader's uniforms.
+#[inline(always)]
+pub fn step_sizes<T: Real>(steps_per_mesh: u32) -> (T, T) {
+    let h = T::ONE / T::from_f64(steps_per_mesh as f64);
+    (h, h / T::from_f64(6.0))
+}
+
+/// Node `n` of a kernel table (2M + 1 nodes).
+#[inline(always)]
+pub fn node<T>(table: &[T], n: usize) -> &[T] {
+    &table[n * NODE_STRIDE..(n + 1) * NODE_STRIDE]
+}
+
+/// The three nodes read by a step at phase index `ph` (phases ph/M, (ph+½)/M, (ph+1)/M) of a
+/// kernel table of 2M + 1 nodes: 2ph, 2ph + 1, 2ph + 2, never wrapping.
+#[inline(always)]
+pub fn step_nodes<T>(table: &[T], ph: u32) -> [&[T]; 3] {
+    let n0 = 2 * ph as usize;
+    [node(table, n0), node(table, n0 + 1), node(table, n0 + 2)]
 }
 
 /// Kahan-compensated `sum += x`.
@@ -148,29 +193,31 @@ pub fn kahan_add<T: Real>(sum: &mut T, comp: &mut T, x: T) {
     *sum = t;
 }
 
-/// Starts the record window of one lane at its current state.
+/// Starts the record window of one lane at its current state (the shader's inline block).
 #[inline(always)]
 pub fn begin_window<T: Real>(s: &mut LaneState<T>, q: T, force: T, state: u32) {
     s.shift = q;
-    s.min = q;
-    s.max = q;
+    s.min_um = q;
+    s.max_um = q;
     s.max_force = force;
     s.contact = state;
+    s.cyc_sum = T::ZERO;
+    s.cyc_sumsq = T::ZERO;
+    s.n_separated = 0;
+    s.n_back = 0;
+    s.n_impacts = 0;
     s.ring = [T::ZERO; MAX_PERIOD];
     s.maxdiff = [T::ZERO; MAX_PERIOD];
     s.ring[0] = q;
     s.poincare = 1;
 }
 
-/// End of a mesh cycle inside the record window: fold the cycle sums into the totals and take
-/// a Poincaré sample.
+/// End of a mesh cycle inside the record window (shader `end_cycle`): fold the cycle sums into
+/// the totals and take a Poincaré sample.
 #[inline(always)]
-pub fn end_cycle<T: Real>(s: &mut LaneState<T>, q: T) {
-    let (cs, cq) = (s.cyc_sum, s.cyc_sumsq);
-    kahan_add(&mut s.sum, &mut s.sum_c, cs);
-    kahan_add(&mut s.sumsq, &mut s.sumsq_c, cq);
-    s.cyc_sum = T::ZERO;
-    s.cyc_sumsq = T::ZERO;
+pub fn end_cycle<T: Real>(s: &mut LaneState<T>, q: T, cyc_sum: T, cyc_sumsq: T) {
+    kahan_add(&mut s.sum, &mut s.sum_c, cyc_sum);
+    kahan_add(&mut s.sumsq, &mut s.sumsq_c, cyc_sumsq);
     let pc = s.poincare as usize;
     for p in 1..=MAX_PERIOD {
         if pc >= p {
@@ -182,13 +229,13 @@ pub fn end_cycle<T: Real>(s: &mut LaneState<T>, q: T) {
     s.poincare += 1;
 }
 
-/// Flags a lane whose state left the physical range (or is NaN). Sticky.
+/// True unless q and v are finite and in the physical range (shader `diverged`): |q| <
+/// [`DIVERGED_UM`] and |v| < 1e3·[`DIVERGED_UM`]. The finiteness test is explicit, as in the
+/// shader, where compilers may assume comparisons never see NaN.
 #[inline(always)]
-pub fn check_divergence<T: Real>(s: &mut LaneState<T>, q: T, v: T) {
+pub fn diverged<T: Real>(q: T, v: T) -> bool {
     let big = T::from_f64(DIVERGED_UM);
-    if !(q.abs2() < big && v.abs2() < big * T::from_f64(1e3)) {
-        s.status = status::DIVERGED;
-    }
+    !(q.is_finite2() & v.is_finite2()) | !((q.abs2() < big) & (v.abs2() < big * T::from_f64(1e3)))
 }
 
 /// Initial state of a lane (before any step).
@@ -201,8 +248,9 @@ pub fn initial_state<T: Real>(p: &LaneParams<T>) -> LaneState<T> {
     }
 }
 
-/// Advances a block of W lanes (same table, `table` = that pair's 2M nodes) from global step
-/// `k_begin` to `k_end`, accumulating the record-window metrics on the fly. No allocation.
+/// Advances a block of W lanes (same table, `table` = that pair's kernel table of 2M + 1
+/// nodes) from global step `k_begin` to `k_end`, accumulating the record-window metrics on the
+/// fly. No allocation. The structure of the shader's `integrate`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn advance<T: Real, const S: usize, const W: usize>(
@@ -215,37 +263,71 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
     k_end: u32,
 ) {
     debug_assert!(lanes.len() == W && params.len() == W);
+    debug_assert!(table.len() >= (2 * steps_per_mesh as usize + 1) * NODE_STRIDE);
+    let m = steps_per_mesh;
     let p = BlockParams::<T, W>::new(params);
-    let h = T::ONE / T::from_f64(steps_per_mesh as f64);
+    let (h, sixth) = step_sizes::<T>(m);
     let mut q: [T; W] = std::array::from_fn(|l| lanes[l].q);
     let mut v: [T; W] = std::array::from_fn(|l| lanes[l].v);
+
+    let mut k = k_begin;
+    let mut ph = k % m;
+
+    // Transient steps of this call (before the record window): no observation.
+    let k_mid = k_end.min(k.max(record_begin));
+    while k < k_mid {
+        let seg = (k_mid - k).min(m - ph); // up to the end of this mesh cycle
+        for _ in 0..seg {
+            rk4_step::<T, S, W>(&mut q, &mut v, step_nodes(table, ph), &p, h, sixth);
+            ph += 1;
+        }
+        k += seg;
+        if ph == m {
+            ph = 0;
+            for l in 0..W {
+                if diverged(q[l], v[l]) {
+                    lanes[l].status = status::DIVERGED;
+                }
+            }
+        }
+    }
+
+    // Start of the record window, observed at the step's first node.
+    if record_begin >= k_begin && record_begin < k_end {
+        let (f, st) = observe::<T, S, W>(&q, node(table, 2 * ph as usize), &p);
+        for l in 0..W {
+            begin_window(&mut lanes[l], q[l], f[l], st[l]);
+        }
+    }
+    if k >= k_end {
+        for l in 0..W {
+            (lanes[l].q, lanes[l].v) = (q[l], v[l]);
+        }
+        return;
+    }
+
+    // Recorded steps: accumulate the metrics on the fly; fold them at every cycle end.
     let mut cyc_sum: [T; W] = std::array::from_fn(|l| lanes[l].cyc_sum);
     let mut cyc_sumsq: [T; W] = std::array::from_fn(|l| lanes[l].cyc_sumsq);
-    let mut mn: [T; W] = std::array::from_fn(|l| lanes[l].min);
-    let mut mx: [T; W] = std::array::from_fn(|l| lanes[l].max);
+    let mut mn: [T; W] = std::array::from_fn(|l| lanes[l].min_um);
+    let mut mx: [T; W] = std::array::from_fn(|l| lanes[l].max_um);
     let mut mf: [T; W] = std::array::from_fn(|l| lanes[l].max_force);
     let mut n_sep: [u32; W] = std::array::from_fn(|l| lanes[l].n_separated);
     let mut n_back: [u32; W] = std::array::from_fn(|l| lanes[l].n_back);
     let mut n_imp: [u32; W] = std::array::from_fn(|l| lanes[l].n_impacts);
     let mut prev: [u32; W] = std::array::from_fn(|l| lanes[l].contact);
-
-    for k in k_begin..k_end {
-        let nodes = step_nodes(table, steps_per_mesh, k);
-        if k == record_begin {
-            let (f, st) = observe::<T, S, W>(&q, nodes[0], &p);
-            for l in 0..W {
-                begin_window(&mut lanes[l], q[l], f[l], st[l]);
-                (mn[l], mx[l], mf[l], prev[l]) = (q[l], q[l], f[l], st[l]);
-                (cyc_sum[l], cyc_sumsq[l]) = (T::ZERO, T::ZERO);
-                (n_sep[l], n_back[l], n_imp[l]) = (0, 0, 0);
-            }
-        }
-        rk4_step::<T, S, W>(&mut q, &mut v, nodes, &p, h);
-        let cycle_end = (k + 1) % steps_per_mesh == 0;
-        if k >= record_begin {
+    let shift: [T; W] = std::array::from_fn(|l| lanes[l].shift);
+    let mut f_now = tooth_force::<T, S, W>(&q, node(table, 2 * ph as usize), &p);
+    while k < k_end {
+        let seg = (k_end - k).min(m - ph);
+        for _ in 0..seg {
+            let nodes = step_nodes(table, ph);
+            rk4_step_from::<T, S, W>(&mut q, &mut v, &f_now, nodes, &p, h, sixth);
+            ph += 1;
             let (f, st) = observe::<T, S, W>(&q, nodes[2], &p);
+            f_now = f;
             for l in 0..W {
-                let x = q[l] - lanes[l].shift;
+                let x = q[l] - shift[l];
                 cyc_sum[l] += x;
                 cyc_sumsq[l] += x * x;
                 mn[l] = mn[l].min2(q[l]);
@@ -258,19 +340,17 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
                 n_imp[l] += (st[l] != prev[l] && st[l] != contact::SEPARATED) as u32;
                 prev[l] = st[l];
             }
-            if cycle_end {
-                for l in 0..W {
-                    lanes[l].cyc_sum = cyc_sum[l];
-                    lanes[l].cyc_sumsq = cyc_sumsq[l];
-                    end_cycle(&mut lanes[l], q[l]);
-                    cyc_sum[l] = T::ZERO;
-                    cyc_sumsq[l] = T::ZERO;
-                }
-            }
         }
-        if cycle_end {
+        k += seg;
+        if ph == m {
+            ph = 0;
             for l in 0..W {
-                check_divergence(&mut lanes[l], q[l], v[l]);
+                end_cycle(&mut lanes[l], q[l], cyc_sum[l], cyc_sumsq[l]);
+                cyc_sum[l] = T::ZERO;
+                cyc_sumsq[l] = T::ZERO;
+                if diverged(q[l], v[l]) {
+                    lanes[l].status = status::DIVERGED;
+                }
             }
         }
     }
@@ -278,7 +358,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         let s = &mut lanes[l];
         (s.q, s.v) = (q[l], v[l]);
         (s.cyc_sum, s.cyc_sumsq) = (cyc_sum[l], cyc_sumsq[l]);
-        (s.min, s.max, s.max_force) = (mn[l], mx[l], mf[l]);
+        (s.min_um, s.max_um, s.max_force) = (mn[l], mx[l], mf[l]);
         (s.n_separated, s.n_back, s.n_impacts, s.contact) =
             (n_sep[l], n_back[l], n_imp[l], prev[l]);
     }

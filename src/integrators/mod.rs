@@ -37,6 +37,23 @@ impl Batch {
         2 * self.schedule.steps_per_mesh as usize * NODE_STRIDE
     }
 
+    /// Values per kernel table: 2M + 1 nodes (node 2M repeats node 0), as both engines read
+    /// them.
+    pub fn kernel_table_len(&self) -> usize {
+        crate::model::layout::kernel_table_nodes(self.schedule.steps_per_mesh) * NODE_STRIDE
+    }
+
+    /// The kernel form of tables `range` in scalar `T`: each table followed by a copy of its
+    /// node 0 (the one table layout of both engines).
+    pub fn kernel_tables<T: real::Real>(&self, range: std::ops::Range<usize>) -> Vec<T> {
+        let mut out = Vec::with_capacity(range.len() * self.kernel_table_len());
+        for t in &self.tables[range] {
+            out.extend(t.data.iter().map(|&x| T::from_f64(x)));
+            out.extend(t.data[..NODE_STRIDE].iter().map(|&x| T::from_f64(x)));
+        }
+        out
+    }
+
     /// Total RK4 lane-steps of the batch.
     pub fn lane_steps(&self) -> u64 {
         self.lanes.len() as u64 * self.schedule.total_steps()

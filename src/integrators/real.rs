@@ -46,6 +46,8 @@ pub trait Real:
             o
         }
     }
+    /// True for a finite value (not ±∞, not NaN).
+    fn is_finite2(self) -> bool;
     /// Absolute value.
     #[inline(always)]
     fn abs2(self) -> Self {
@@ -68,6 +70,10 @@ impl Real for f64 {
     fn to_f64(self) -> f64 {
         self
     }
+    #[inline(always)]
+    fn is_finite2(self) -> bool {
+        self.is_finite()
+    }
 }
 
 impl Real for f32 {
@@ -80,5 +86,9 @@ impl Real for f32 {
     #[inline(always)]
     fn to_f64(self) -> f64 {
         self as f64
+    }
+    #[inline(always)]
+    fn is_finite2(self) -> bool {
+        self.is_finite()
     }
 }

@@ -1,7 +1,11 @@
-//! Host-shareable structs: the per-lane parameters, state/accumulators and per-chunk uniforms
-//! that both engines use. The f32 instantiations are the Rust mirrors of the WGSL structs in
-//! `shaders/rk4.wgsl` (**keep the two in sync**; a test checks the sizes against the shader);
-//! the f64 instantiations drive the CPU reference. Defined once, generic over the scalar.
+//! The kernel contract: the host-shareable structs (per-lane parameters, state/accumulators,
+//! per-dispatch uniforms), the node-table packing and the constants that both engines use —
+//! defined once, here. The WGSL side does not declare them: [`wgsl_prelude`] generates their
+//! WGSL form (structs with every member in Rust's order, constants, the node unpacking) and the
+//! host prepends it to `shaders/rk4.wgsl`; `shaders/layout.wgsl` is the generated text checked
+//! in for readers (a test keeps it equal to the generator's output, and a naga reflection test
+//! checks every member's offset and size against Rust's `offset_of!`).
+//! The f64 instantiations drive the CPU reference.
 //!
 //! Units: the integrators work in mesh-period time τ = t·f_mesh (one mesh cycle = 1) and
 //! displacements in µm, so every state is O(1..100) and the stiffness phase is exact.
@@ -11,8 +15,29 @@ use bytemuck::{Pod, Zeroable};
 /// Number of Poincaré samples kept per lane for period detection (periods 1..=16).
 pub const MAX_PERIOD: usize = 16;
 
-/// Floats per stiffness-table node: `[k0, k1, k2, e0, e1, e2, cos, 0]`.
+/// Floats per stiffness-table node: `[κ0, κ1, κ2, e0, e1, e2, cos 2πφ, 0]` (two vec4 on the GPU).
 pub const NODE_STRIDE: usize = 8;
+
+/// Index in a node of slot 0's relative stiffness κ_0 (slots 1, 2 follow).
+pub const NODE_KAPPA: usize = 0;
+/// Index in a node of slot 0's unloaded gap e_0 \[µm\] (slots 1, 2 follow).
+pub const NODE_GAP: usize = 3;
+/// Index in a node of cos 2πφ (the harmonic STE's phase factor).
+pub const NODE_COS: usize = 6;
+/// Tooth-pair slots a node holds.
+pub const MAX_SLOTS: usize = 3;
+const _: () = assert!(NODE_GAP >= NODE_KAPPA + MAX_SLOTS && NODE_COS >= NODE_GAP + MAX_SLOTS);
+const _: () = assert!(NODE_COS < NODE_STRIDE && NODE_STRIDE % 4 == 0);
+
+/// Nodes the kernels read per table: 2M + 1 (node 2M repeats node 0, so a step's end node
+/// never wraps inside the step loop).
+pub fn kernel_table_nodes(steps_per_mesh: u32) -> usize {
+    2 * steps_per_mesh as usize + 1
+}
+
+/// vec4s of the shader's uniform table copy by default (64 KiB, WebGPU's default uniform
+/// binding limit); the host lowers it to the adapter's limit when that is smaller.
+pub const UNIFORM_TABLE_VEC4S: u32 = 4096;
 
 /// Lane status codes written by the integrators (GPU and CPU alike).
 pub mod status {
@@ -22,7 +47,8 @@ pub mod status {
     pub const DIVERGED: u32 = 1;
 }
 
-/// A lane whose |x_d| exceeds this many µm (1 m) is flagged as diverged.
+/// A lane whose |x_d| exceeds this many µm (1 m), or |dx_d/dτ| 1e3 times that, or whose state
+/// is not finite, is flagged as diverged (see the kernels' `diverged`).
 pub const DIVERGED_UM: f64 = 1.0e6;
 
 /// Contact-state codes (the three cases of the seed paper §2).
@@ -35,6 +61,93 @@ pub mod contact {
     pub const BACK: u32 = 2;
 }
 
+/// One member of a host-shareable struct, as the shader sees it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WgslMember {
+    /// Member name (the same in Rust and WGSL).
+    pub name: &'static str,
+    /// WGSL type (`f32`, `u32`, `array<f32, 16>`).
+    pub ty: String,
+    /// Byte offset in the f32 instantiation (`offset_of!`).
+    pub offset: usize,
+    /// Byte size.
+    pub size: usize,
+}
+
+/// A scalar or array member type with a WGSL spelling.
+pub trait WgslType {
+    /// The WGSL type.
+    fn wgsl() -> String;
+}
+impl WgslType for f32 {
+    fn wgsl() -> String {
+        "f32".into()
+    }
+}
+impl WgslType for u32 {
+    fn wgsl() -> String {
+        "u32".into()
+    }
+}
+impl<T: WgslType, const N: usize> WgslType for [T; N] {
+    fn wgsl() -> String {
+        format!("array<{}, {N}>", T::wgsl())
+    }
+}
+
+/// A struct the shader shares (its f32 instantiation for the generic ones).
+pub trait WgslStruct {
+    /// The struct name (the same in Rust and WGSL).
+    const NAME: &'static str;
+    /// Every member, in declaration order.
+    fn members() -> Vec<WgslMember>;
+    /// The WGSL declaration.
+    fn wgsl_struct() -> String {
+        let mut s = format!("struct {} {{\n", Self::NAME);
+        for m in Self::members() {
+            s += &format!("    {}: {},\n", m.name, m.ty);
+        }
+        s + "}\n"
+    }
+}
+
+/// Declares a host-shareable struct once: the Rust struct (generic over the scalar `T` or
+/// concrete) and its [`WgslStruct`] description, member by member.
+macro_rules! shared_struct {
+    ($(#[$m:meta])* pub struct $name:ident<T> { $($(#[$fm:meta])* pub $f:ident : $t:ty,)* }) => {
+        $(#[$m])*
+        pub struct $name<T> { $($(#[$fm])* pub $f: $t,)* }
+        impl WgslStruct for $name<f32> {
+            const NAME: &'static str = stringify!($name);
+            fn members() -> Vec<WgslMember> {
+                type T = f32;
+                vec![$(WgslMember {
+                    name: stringify!($f),
+                    ty: <$t as WgslType>::wgsl(),
+                    offset: std::mem::offset_of!($name<f32>, $f),
+                    size: std::mem::size_of::<$t>(),
+                },)*]
+            }
+        }
+    };
+    ($(#[$m:meta])* pub struct $name:ident { $($(#[$fm:meta])* pub $f:ident : $t:ty,)* }) => {
+        $(#[$m])*
+        pub struct $name { $($(#[$fm])* pub $f: $t,)* }
+        impl WgslStruct for $name {
+            const NAME: &'static str = stringify!($name);
+            fn members() -> Vec<WgslMember> {
+                vec![$(WgslMember {
+                    name: stringify!($f),
+                    ty: <$t as WgslType>::wgsl(),
+                    offset: std::mem::offset_of!($name, $f),
+                    size: std::mem::size_of::<$t>(),
+                },)*]
+            }
+        }
+    };
+}
+
+shared_struct! {
 /// Per-lane parameters of the non-dimensional equation of motion
 /// q'' = a·(f − Σ_j κ_j(φ)·g(q + A·cos 2πφ + e_j(φ))) − b·q'   (q in µm, ' = d/dτ).
 #[repr(C)]
@@ -59,7 +172,9 @@ pub struct LaneParams<T> {
     /// Number of tooth-pair slots of that table (1..=3).
     pub slots: u32,
 }
+}
 
+shared_struct! {
 /// Per-lane integration state and on-the-fly metric accumulators (kept between chunks).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -83,9 +198,9 @@ pub struct LaneState<T> {
     /// Σ (x_d − shift)² in the current mesh cycle.
     pub cyc_sumsq: T,
     /// Minimum x_d in the window \[µm\].
-    pub min: T,
+    pub min_um: T,
     /// Maximum x_d in the window \[µm\].
-    pub max: T,
+    pub max_um: T,
     /// Maximum elastic tooth force Σ κ_j g(·) in the window \[µm of k_m deflection\].
     pub max_force: T,
     /// Last Poincaré samples x_d (ring buffer, index `poincare % MAX_PERIOD`).
@@ -105,8 +220,10 @@ pub struct LaneState<T> {
     /// A [`status`] code.
     pub status: u32,
 }
+}
 
-/// Per-dispatch uniforms: which steps to take. Keep in sync with `ChunkUniform` in the shader.
+shared_struct! {
+/// Per-dispatch uniforms: which steps to take.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, Pod, Zeroable)]
 pub struct ChunkUniform {
@@ -127,6 +244,7 @@ pub struct ChunkUniform {
     pub step_size: f32,
     /// h/6, rounded on the host like `step_size`.
     pub step_sixth: f32,
+}
 }
 
 impl ChunkUniform {
@@ -164,16 +282,105 @@ unsafe impl Pod for LaneState<f32> {}
 unsafe impl Zeroable for LaneState<f64> {}
 unsafe impl Pod for LaneState<f64> {}
 
-/// Size of the WGSL `LaneParams` struct \[bytes\].
-pub const LANE_PARAMS_F32_BYTES: usize = 36;
-/// Size of the WGSL `LaneState` struct \[bytes\].
-pub const LANE_STATE_F32_BYTES: usize = (12 + 2 * MAX_PERIOD) * 4 + 6 * 4;
+/// Size of the WGSL `LaneParams` struct \[bytes\] (the f32 instantiation's size).
+pub const LANE_PARAMS_F32_BYTES: usize = std::mem::size_of::<LaneParams<f32>>();
+/// Size of the WGSL `LaneState` struct \[bytes\] (the f32 instantiation's size).
+pub const LANE_STATE_F32_BYTES: usize = std::mem::size_of::<LaneState<f32>>();
 
-const _: () = assert!(std::mem::size_of::<LaneParams<f32>>() == LANE_PARAMS_F32_BYTES);
-const _: () = assert!(std::mem::size_of::<LaneParams<f64>>() == 7 * 8 + 2 * 4);
-const _: () = assert!(std::mem::size_of::<LaneState<f32>>() == LANE_STATE_F32_BYTES);
-const _: () = assert!(std::mem::size_of::<LaneState<f64>>() == (12 + 2 * MAX_PERIOD) * 8 + 6 * 4);
-const _: () = assert!(std::mem::size_of::<ChunkUniform>() == 32);
+// No padding anywhere (the Pod impls above rely on it): the sizes are the sums of the members'
+// sizes, which the reflection test compares member by member with the shader's.
+const _: () = assert!(LANE_PARAMS_F32_BYTES % 4 == 0 && LANE_STATE_F32_BYTES % 4 == 0);
+const _: () = assert!(std::mem::size_of::<ChunkUniform>() % 16 == 0);
+
+/// The WGSL prelude the host prepends to `shaders/rk4.wgsl`: the shared structs, the constants
+/// and the node unpacking, generated from this module (`uniform_table_vec4s`: the size of the
+/// uniform table copy on this adapter).
+pub fn wgsl_prelude(uniform_table_vec4s: u32) -> String {
+    let mut s = String::from(
+        "// GENERATED from src/model/layout.rs by `wgsl_prelude` — do not edit.\n\
+         // The host prepends it to shaders/rk4.wgsl; `cargo test` checks shaders/layout.wgsl\n\
+         // against it (regenerate: GEARSWEEP_BLESS=1 cargo test layout_wgsl).\n\n",
+    );
+    let u = |name: &str, v: u64, doc: &str| format!("// {doc}\nconst {name}: u32 = {v}u;\n");
+    s += &u(
+        "MAX_PERIOD",
+        MAX_PERIOD as u64,
+        "Poincaré samples kept per lane (periods 1..=MAX_PERIOD).",
+    );
+    s += &u(
+        "DRIVE",
+        contact::DRIVE as u64,
+        "Contact code: drive-flank contact (case i).",
+    );
+    s += &u(
+        "SEPARATED",
+        contact::SEPARATED as u64,
+        "Contact code: separation (case ii).",
+    );
+    s += &u(
+        "BACK",
+        contact::BACK as u64,
+        "Contact code: back-flank contact (case iii).",
+    );
+    s += &u(
+        "STATUS_DIVERGED",
+        status::DIVERGED as u64,
+        "Lane status: diverged.",
+    );
+    s += &u("NODE_STRIDE", NODE_STRIDE as u64, "Floats per table node.");
+    s += &u(
+        "NODE_VEC4S",
+        (NODE_STRIDE / 4) as u64,
+        "vec4s per table node.",
+    );
+    s += &u(
+        "UNIFORM_TABLE_VEC4S",
+        uniform_table_vec4s as u64,
+        "vec4s of the uniform table copy (binding 4) on this adapter.",
+    );
+    s += &format!(
+        "// |x_d| above this [µm] (or |dx_d/dτ| above 1e3 times it) is divergence.\n\
+         const DIVERGED_UM: f32 = {:?};\n\n",
+        DIVERGED_UM as f32
+    );
+    for decl in [
+        ChunkUniform::wgsl_struct(),
+        LaneParams::<f32>::wgsl_struct(),
+        LaneState::<f32>::wgsl_struct(),
+    ] {
+        s += &decl;
+        s += "\n";
+    }
+    // The node unpacking: component i of a node is float i of its two vec4s.
+    let c = |i: usize| format!("{}[{}]", if i < 4 { "lo" } else { "hi" }, i % 4);
+    s += "// One table node: κ_j of the slots, their unloaded gaps e_j [µm], cos 2πφ.\n\
+          struct Node {\n    k: vec3<f32>,\n    e: vec3<f32>,\n    c: f32,\n}\n\n";
+    s += &format!(
+        "// A node from its two vec4s (layout.rs NODE_KAPPA, NODE_GAP, NODE_COS).\n\
+         fn unpack_node(lo: vec4<f32>, hi: vec4<f32>) -> Node {{\n    \
+         return Node(vec3<f32>({}, {}, {}), vec3<f32>({}, {}, {}), {});\n}}\n\n",
+        c(NODE_KAPPA),
+        c(NODE_KAPPA + 1),
+        c(NODE_KAPPA + 2),
+        c(NODE_GAP),
+        c(NODE_GAP + 1),
+        c(NODE_GAP + 2),
+        c(NODE_COS)
+    );
+    s += &format!(
+        "// A node whose float i is `f(i)` (subgroup loads: float i lives in invocation i).\n\
+         fn node_from_floats(f: array<f32, {NODE_STRIDE}>) -> Node {{\n    \
+         return Node(vec3<f32>(f[{}], f[{}], f[{}]), vec3<f32>(f[{}], f[{}], f[{}]), f[{}]);\n}}\n",
+        NODE_KAPPA,
+        NODE_KAPPA + 1,
+        NODE_KAPPA + 2,
+        NODE_GAP,
+        NODE_GAP + 1,
+        NODE_GAP + 2,
+        NODE_COS
+    );
+    s
+}
 
 /// One lane's physical inputs in the units of the non-dimensional equation (µm, mesh periods),
 /// from which [`LaneParams::new`] derives the gains.
@@ -251,8 +458,8 @@ impl<T: Copy> LaneState<T> {
             sumsq_c: f(self.sumsq_c),
             cyc_sum: f(self.cyc_sum),
             cyc_sumsq: f(self.cyc_sumsq),
-            min: f(self.min),
-            max: f(self.max),
+            min_um: f(self.min_um),
+            max_um: f(self.max_um),
             max_force: f(self.max_force),
             ring: self.ring.map(&f),
             maxdiff: self.maxdiff.map(&f),
@@ -270,5 +477,47 @@ impl LaneState<f32> {
     /// Widens a state read back from the GPU.
     pub fn to_f64(&self) -> LaneState<f64> {
         self.map(f64::from)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `shaders/layout.wgsl` is the generator's output (regenerate with GEARSWEEP_BLESS=1).
+    #[test]
+    fn layout_wgsl_is_the_generated_prelude() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders/layout.wgsl");
+        let want = wgsl_prelude(UNIFORM_TABLE_VEC4S);
+        if std::env::var_os("GEARSWEEP_BLESS").is_some() {
+            std::fs::write(&path, &want).unwrap();
+        }
+        let have = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(
+            have == want,
+            "shaders/layout.wgsl is stale: run GEARSWEEP_BLESS=1 cargo test layout_wgsl"
+        );
+    }
+
+    #[test]
+    fn members_cover_the_structs_without_padding() {
+        fn check<S: WgslStruct>(size: usize) {
+            let m = S::members();
+            let mut at = 0;
+            for x in &m {
+                assert_eq!(x.offset, at, "{}.{}", S::NAME, x.name);
+                at += x.size;
+            }
+            assert_eq!(at, size, "{}", S::NAME);
+        }
+        check::<LaneParams<f32>>(LANE_PARAMS_F32_BYTES);
+        check::<LaneState<f32>>(LANE_STATE_F32_BYTES);
+        check::<ChunkUniform>(std::mem::size_of::<ChunkUniform>());
+        // The f64 instantiations have the same members in the same order, also unpadded.
+        assert_eq!(
+            std::mem::size_of::<LaneState<f64>>(),
+            (12 + 2 * MAX_PERIOD) * 8 + 6 * 4
+        );
+        assert_eq!(std::mem::size_of::<LaneParams<f64>>(), 7 * 8 + 2 * 4);
     }
 }

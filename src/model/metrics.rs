@@ -1,6 +1,7 @@
 //! The response metrics of one lane over the record window, computed from the accumulators
 //! that the integrators keep on the fly (no trajectory is stored).
 
+use super::columns::{Cell, ColumnInfo, ColumnKind};
 use super::layout::{status, LaneParams, LaneState, MAX_PERIOD};
 use super::schedule::Schedule;
 use serde::{Deserialize, Serialize};
@@ -74,42 +75,211 @@ pub struct Metrics {
     pub converged: bool,
 }
 
-/// The metric names in output order (the [`Metrics`] fields): the `simulate --json` keys and the
-/// `results.csv` columns.
-pub const METRIC_NAMES: [&str; 15] = [
-    "dte_mean_um",
-    "dte_rms_um",
-    "dte_pp_um",
-    "dte_min_um",
-    "dte_max_um",
-    "dynamic_factor",
-    "separation_fraction",
-    "backside_fraction",
-    "impacts_per_cycle",
-    "regime",
-    "period",
-    "mesh_frequency_hz",
-    "natural_frequency_hz",
-    "speed_ratio",
-    "converged",
+/// One metric column: its description, whether it describes the response (empty/null when the
+/// lane diverged) or locates the operating point (always filled), and its reader.
+#[derive(Debug, Clone, Copy)]
+pub struct MetricColumn {
+    /// Name, label, kind, doc.
+    pub info: ColumnInfo,
+    /// A response metric: empty in CSV / null in JSON for a diverged lane.
+    pub response: bool,
+    /// Reads the value from a lane's metrics.
+    pub read: fn(&Metrics) -> Cell,
+}
+
+impl MetricColumn {
+    /// The cell of `m`: [`Cell::Empty`] for a response metric of a diverged lane.
+    pub fn cell(&self, m: &Metrics) -> Cell {
+        if self.response && !m.converged {
+            Cell::Empty
+        } else {
+            (self.read)(m)
+        }
+    }
+}
+
+/// `speed_ratio`: a metric of every lane, and a speed axis when swept.
+pub const SPEED_RATIO_COLUMN: ColumnInfo = ColumnInfo {
+    name: "speed_ratio",
+    label: "speed ratio Ω = f_mesh/f_n",
+    kind: ColumnKind::Number,
+    doc: "Ω = f_mesh / f_n",
+};
+
+/// `natural_frequency_hz`: a metric of every lane, and a structural axis when swept.
+pub const NATURAL_FREQUENCY_COLUMN: ColumnInfo = ColumnInfo {
+    name: "natural_frequency_hz",
+    label: "natural frequency f_n [Hz]",
+    kind: ColumnKind::Number,
+    doc: "meshing resonance frequency f_n = √(k_m/m_e)/2π",
+};
+
+/// The regime names, in [`Regime::ALL`] order.
+pub const REGIME_NAMES: &[&str] = &["no_impact", "single_sided", "double_sided"];
+
+const fn num(
+    name: &'static str,
+    label: &'static str,
+    doc: &'static str,
+    read: fn(&Metrics) -> Cell,
+) -> MetricColumn {
+    MetricColumn {
+        info: ColumnInfo {
+            name,
+            label,
+            kind: ColumnKind::Number,
+            doc,
+        },
+        response: true,
+        read,
+    }
+}
+
+/// Every metric column, in output order (`simulate --json` keys, `results.csv` columns).
+pub const METRICS: &[MetricColumn] = &[
+    num(
+        "dte_mean_um",
+        "mean DTE x_d [µm]",
+        "mean dynamic transmission error x_d over the record window",
+        |m| Cell::Num(m.dte_mean_um),
+    ),
+    num(
+        "dte_rms_um",
+        "RMS of DTE x_d [µm]",
+        "RMS of x_d about its mean",
+        |m| Cell::Num(m.dte_rms_um),
+    ),
+    num(
+        "dte_pp_um",
+        "peak-to-peak DTE x_d [µm]",
+        "peak-to-peak x_d",
+        |m| Cell::Num(m.dte_pp_um),
+    ),
+    num(
+        "dte_min_um",
+        "minimum DTE x_d [µm]",
+        "minimum x_d",
+        |m| Cell::Num(m.dte_min_um),
+    ),
+    num(
+        "dte_max_um",
+        "maximum DTE x_d [µm]",
+        "maximum x_d",
+        |m| Cell::Num(m.dte_max_um),
+    ),
+    num(
+        "dynamic_factor",
+        "dynamic factor F_dyn/F_stat",
+        "max elastic tooth force Σ F_di over the window / F_n",
+        |m| Cell::Num(m.dynamic_factor),
+    ),
+    num(
+        "separation_fraction",
+        "separation fraction (share of time)",
+        "fraction of the window's steps in separation (case ii)",
+        |m| Cell::Num(m.separation_fraction),
+    ),
+    num(
+        "backside_fraction",
+        "back-side contact fraction (share of time)",
+        "fraction of the window's steps in back-flank contact (case iii)",
+        |m| Cell::Num(m.backside_fraction),
+    ),
+    num(
+        "impacts_per_cycle",
+        "impacts per mesh cycle",
+        "entries into flank contact (from separation, or from the other flank when δ is crossed within one step) per mesh cycle",
+        |m| Cell::Num(m.impacts_per_cycle),
+    ),
+    MetricColumn {
+        info: ColumnInfo {
+            name: "regime",
+            label: "contact regime",
+            kind: ColumnKind::Categorical(REGIME_NAMES),
+            doc: "`no_impact`, `single_sided` (contact lost, back flank never hit) or `double_sided`",
+        },
+        response: true,
+        read: |m| Cell::Text(m.regime.as_str().to_string()),
+    },
+    MetricColumn {
+        info: ColumnInfo {
+            name: "period",
+            label: "period [mesh cycles]",
+            kind: ColumnKind::Integer,
+            doc: "response period, 1–16 mesh cycles, from a once-per-cycle Poincaré section of x_d; 0 = none found",
+        },
+        response: true,
+        read: |m| Cell::Int(m.period as u64),
+    },
+    MetricColumn {
+        response: false,
+        ..num(
+            "mesh_frequency_hz",
+            "mesh frequency f_mesh [Hz]",
+            "mesh frequency z_1·ω_1/2π",
+            |m| Cell::Num(m.mesh_frequency_hz),
+        )
+    },
+    MetricColumn {
+        info: NATURAL_FREQUENCY_COLUMN,
+        response: false,
+        read: |m| Cell::Num(m.natural_frequency_hz),
+    },
+    MetricColumn {
+        info: SPEED_RATIO_COLUMN,
+        response: false,
+        read: |m| Cell::Num(m.speed_ratio),
+    },
+    MetricColumn {
+        info: ColumnInfo {
+            name: "converged",
+            label: "integration converged",
+            kind: ColumnKind::Boolean,
+            doc: "false when the lane diverged: its response metrics are then empty (CSV) or null (JSON)",
+        },
+        response: false,
+        read: |m| Cell::Bool(m.converged),
+    },
 ];
 
-/// The names of [`METRIC_NAMES`] that describe the response: empty (CSV) or null (JSON) when a
-/// lane diverged. The others locate the operating point and are always filled.
-pub const RESPONSE_METRIC_NAMES: &[&str] = METRIC_NAMES.split_at(11).0;
+/// The metric column named `name`.
+pub fn metric(name: &str) -> Option<&'static MetricColumn> {
+    METRICS.iter().find(|c| c.info.name == name)
+}
+
+/// True for a response metric (empty when the lane diverged).
+pub fn is_response_metric(name: &str) -> bool {
+    metric(name).is_some_and(|c| c.response)
+}
+
+impl Regime {
+    /// All regimes, in [`REGIME_NAMES`] order.
+    pub const ALL: [Regime; 3] = [Regime::NoImpact, Regime::SingleSided, Regime::DoubleSided];
+}
+
+/// The README's metric table (column, unit-bearing label, meaning), generated from
+/// [`METRICS`]; a test checks that the README holds exactly this text.
+pub fn metrics_markdown() -> String {
+    let mut s = String::from("| column | plot label | meaning |\n|---|---|---|\n");
+    for c in METRICS {
+        s += &format!(
+            "| `{}` | {} | {} |\n",
+            c.info.name, c.info.label, c.info.doc
+        );
+    }
+    s
+}
 
 impl Metrics {
-    /// The metrics as a JSON object; a diverged lane's response metrics are null, never numbers.
+    /// The metrics as a JSON object (the registry's names and order); a diverged lane's
+    /// response metrics are null, never numbers.
     pub fn to_json(&self) -> serde_json::Value {
-        let mut v = serde_json::to_value(self).expect("metrics serialise");
-        if !self.converged {
-            if let Some(o) = v.as_object_mut() {
-                for k in RESPONSE_METRIC_NAMES {
-                    o.insert(k.to_string(), serde_json::Value::Null);
-                }
-            }
-        }
-        v
+        serde_json::Value::Object(
+            METRICS
+                .iter()
+                .map(|c| (c.info.name.to_string(), c.cell(self).json()))
+                .collect(),
+        )
     }
 }
 
@@ -128,7 +298,7 @@ pub fn finalize(
     let mean_shifted = s.sum / n;
     let var = (s.sumsq / n - mean_shifted * mean_shifted).max(0.0);
     let mean = s.shift + mean_shifted;
-    let pp = s.max - s.min;
+    let pp = s.max_um - s.min_um;
     let regime = if s.n_back > 0 {
         Regime::DoubleSided
     } else if s.n_separated > 0 {
@@ -146,8 +316,8 @@ pub fn finalize(
         dte_mean_um: mean,
         dte_rms_um: var.sqrt(),
         dte_pp_um: pp,
-        dte_min_um: s.min,
-        dte_max_um: s.max,
+        dte_min_um: s.min_um,
+        dte_max_um: s.max_um,
         dynamic_factor: s.max_force / p.load_um,
         separation_fraction: s.n_separated as f64 / n,
         backside_fraction: s.n_back as f64 / n,
@@ -158,5 +328,48 @@ pub fn finalize(
         natural_frequency_hz,
         speed_ratio: mesh_frequency_hz / natural_frequency_hz,
         converged,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The README's metric table is [`metrics_markdown`] (regenerate: GEARSWEEP_BLESS=1).
+    #[test]
+    fn readme_metric_table_is_the_registry() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let (begin, end) = ("<!-- metrics:begin -->\n", "<!-- metrics:end -->");
+        let a = text
+            .find(begin)
+            .expect("README has the metrics:begin marker")
+            + begin.len();
+        let b = a + text[a..]
+            .find(end)
+            .expect("README has the metrics:end marker");
+        let want = metrics_markdown();
+        if std::env::var_os("GEARSWEEP_BLESS").is_some() && text[a..b] != want {
+            std::fs::write(&path, format!("{}{want}{}", &text[..a], &text[b..])).unwrap();
+            return;
+        }
+        assert_eq!(
+            &text[a..b],
+            want,
+            "README's metric table differs from METRICS (GEARSWEEP_BLESS=1 cargo test readme_metric)"
+        );
+    }
+
+    #[test]
+    fn metric_names_are_unique_and_regimes_match() {
+        for (i, a) in METRICS.iter().enumerate() {
+            for b in &METRICS[i + 1..] {
+                assert_ne!(a.info.name, b.info.name);
+            }
+        }
+        for (r, n) in Regime::ALL.iter().zip(REGIME_NAMES) {
+            assert_eq!(r.as_str(), *n);
+            assert_eq!(Regime::parse(n), Some(*r));
+        }
     }
 }

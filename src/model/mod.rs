@@ -8,6 +8,7 @@ mod spec;
 pub use case::*;
 pub use mass::*;
 pub use spec::*;
+pub mod columns;
 pub mod layout;
 mod metrics;
 mod operating;

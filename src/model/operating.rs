@@ -23,6 +23,17 @@ pub enum Speed {
     Ratio(f64),
 }
 
+impl std::fmt::Display for Speed {
+    /// The speed as its input key: `pinion_speed_rad_s = 50`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Speed::RadPerS(x) => write!(f, "pinion_speed_rad_s = {x}"),
+            Speed::Rpm(x) => write!(f, "pinion_speed_rpm = {x}"),
+            Speed::Ratio(x) => write!(f, "speed_ratio = {x}"),
+        }
+    }
+}
+
 /// A resolved operating point (user-facing units as in the input).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct OperatingPoint {
@@ -46,13 +57,22 @@ impl OperatingPoint {
     /// Reads `[operating]`, `[dynamics] damping_ratio`, `[excitation]`, `[initial]` of a case;
     /// `default_backlash_um` applies when `backlash_um` is absent.
     pub fn from_spec(spec: &CaseSpec, default_backlash_um: f64) -> Result<Self> {
+        let p = Self::read(spec, default_backlash_um, None)?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Like [`from_spec`](Self::from_spec) but without checking the values (a sweep applies
+    /// its lane axes first, then validates), and with `speed` replacing the file's speed.
+    pub fn read(spec: &CaseSpec, default_backlash_um: f64, speed: Option<Speed>) -> Result<Self> {
         let o = &spec.operating;
         let speeds = [
             o.pinion_speed_rad_s.map(Speed::RadPerS),
             o.pinion_speed_rpm.map(Speed::Rpm),
             o.speed_ratio.map(Speed::Ratio),
         ];
-        let given: Vec<Speed> = speeds.into_iter().flatten().collect();
+        let given: Vec<Speed> =
+            speed.map_or_else(|| speeds.into_iter().flatten().collect(), |s| vec![s]);
         let speed = match given.as_slice() {
             [s] => *s,
             [] => {
@@ -65,7 +85,11 @@ impl OperatingPoint {
             _ => {
                 return Err(Error::input(
                     "operating",
-                    format!("{given:?}"),
+                    given
+                        .iter()
+                        .map(|s| s.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", "),
                     "give only one of pinion_speed_rad_s, pinion_speed_rpm, speed_ratio",
                 ))
             }
@@ -79,8 +103,20 @@ impl OperatingPoint {
             dte0_um: spec.initial.dte_um,
             dte_velocity_mm_s: spec.initial.dte_velocity_mm_s.unwrap_or(0.0),
         };
-        p.validate()?;
         Ok(p)
+    }
+
+    /// A point with every value at its default and a unit speed ratio, to be overwritten.
+    pub fn placeholder() -> Self {
+        OperatingPoint {
+            speed: Speed::Ratio(1.0),
+            load_n_per_mm: DEFAULT_LOAD_N_PER_MM,
+            backlash_um: 0.0,
+            damping_ratio: DEFAULT_DAMPING_RATIO,
+            ste_amplitude_um: 0.0,
+            dte0_um: None,
+            dte_velocity_mm_s: 0.0,
+        }
     }
 
     /// Checks every value against its rule; errors name the input field.

@@ -5,6 +5,8 @@
 //! through any [`crate::integrators::Engine`] with on-disk progress and resume; [`output`]
 //! owns the results table, the manifest, `run.json` and the hand-off to the map drawer.
 
+pub mod columns;
+pub mod keys;
 pub mod merge;
 pub mod output;
 pub mod plan;

@@ -6,56 +6,24 @@
 //! resumed or re-run sweep reproduces results.csv byte for byte.
 
 use super::plan::{Direction, Plan};
-use super::spec::{MapSpec, Role, SpeedKind};
+use super::spec::MapSpec;
 use crate::error::{Error, Result};
 use crate::export::maps::{ResonanceInfo, HYSTERESIS_PREFIX};
 use crate::model::layout::{LaneParams, LaneState};
-use crate::model::{finalize, Metrics};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
-
-/// The metric columns, under the names of `simulate --json` (the [`Metrics`] fields).
-pub const METRIC_COLUMNS: [&str; 15] = crate::model::METRIC_NAMES;
 
 /// Name of the resume manifest in the output directory.
 pub const MANIFEST: &str = "manifest.json";
 /// Directory of the chunk files.
 pub const CHUNK_DIR: &str = "chunks";
 
-/// The columns of results.csv for `plan`: `point_id`, (`direction`), the swept inputs (units
-/// in the names), `pinion_speed_rad_s`, (`start_dte_um`, `start_dte_velocity_mm_s`), metrics.
+/// The columns of results.csv for `plan` (see [`super::columns`]).
 pub fn columns(plan: &Plan) -> Vec<String> {
-    let mut c = vec!["point_id".to_string()];
-    if plan.continuation == super::spec::Continuation::Both {
-        c.push("direction".into());
-    }
-    for a in &plan.axes {
-        for col in a.columns {
-            if !METRIC_COLUMNS.contains(col) {
-                c.push(col.to_string());
-            }
-        }
-    }
-    if !c.iter().any(|x| x == "pinion_speed_rad_s") {
-        c.push("pinion_speed_rad_s".into());
-    }
-    if plan.continuation != super::spec::Continuation::None {
-        c.push("start_dte_um".into());
-        c.push("start_dte_velocity_mm_s".into());
-    }
-    c.extend(METRIC_COLUMNS.iter().map(|s| s.to_string()));
-    c
+    super::columns::header(plan)
 }
 
-fn num(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x}")
-    } else {
-        String::new()
-    }
-}
-
-/// The cells of one result row.
+/// The CSV cells of one result row (see [`super::columns::ResultRow`]).
 pub fn row(
     plan: &Plan,
     point: usize,
@@ -63,73 +31,7 @@ pub fn row(
     lane: &LaneParams<f64>,
     state: &LaneState<f64>,
 ) -> Vec<String> {
-    let (combo, op) = plan.point(point);
-    let f_mesh = op.mesh_frequency_hz(&combo.pair);
-    let mut m: Metrics = finalize(
-        state,
-        lane,
-        &plan.schedule,
-        f_mesh,
-        combo.pair.natural_frequency_hz(),
-    );
-    let idx = plan.indices(point);
-    let mut cells = vec![point.to_string()];
-    if plan.continuation == super::spec::Continuation::Both {
-        cells.push(direction.map_or("", |d| d.as_str()).to_string());
-    }
-    for (a, &i) in plan.axes.iter().zip(&idx) {
-        let v = &a.values[i];
-        // Inputs that are also metrics (speed_ratio, natural_frequency_hz) appear once, in
-        // the metric column, with the exact input value.
-        if a.columns == ["speed_ratio"] && a.role == Role::Speed(SpeedKind::Ratio) {
-            m.speed_ratio = v.num();
-            continue;
-        }
-        if a.columns == ["natural_frequency_hz"] {
-            m.natural_frequency_hz = v.num();
-            continue;
-        }
-        cells.extend(v.cells());
-    }
-    if !plan
-        .axes
-        .iter()
-        .any(|a| a.role == Role::Speed(SpeedKind::RadPerS))
-    {
-        cells.push(num(op.pinion_speed_rad_s(&combo.pair)));
-    }
-    if plan.continuation != super::spec::Continuation::None {
-        cells.push(num(lane.dte0_um));
-        cells.push(num(lane.velocity0 * f_mesh * 1e-3));
-    }
-    let ok = m.converged;
-    let metric = |x: f64| if ok { num(x) } else { String::new() };
-    cells.extend([
-        metric(m.dte_mean_um),
-        metric(m.dte_rms_um),
-        metric(m.dte_pp_um),
-        metric(m.dte_min_um),
-        metric(m.dte_max_um),
-        metric(m.dynamic_factor),
-        metric(m.separation_fraction),
-        metric(m.backside_fraction),
-        metric(m.impacts_per_cycle),
-        if ok {
-            m.regime.as_str().to_string()
-        } else {
-            String::new()
-        },
-        if ok {
-            m.period.to_string()
-        } else {
-            String::new()
-        },
-        num(m.mesh_frequency_hz),
-        num(m.natural_frequency_hz),
-        num(m.speed_ratio),
-        ok.to_string(),
-    ]);
-    cells
+    super::columns::ResultRow::new(plan, point, direction, lane, state).csv_cells()
 }
 
 /// The CSV bytes of a header and rows.

@@ -18,14 +18,10 @@
 //!   work-balanced ranges that never split a line; [`Plan::chunks`] splits a range into chunks
 //!   of at most `chunk_lanes` units — the granularity of on-disk progress and resume.
 
-use super::spec::{
-    Axis, AxisValue, Continuation, LaneField, Role, SpeedKind, SweepFile, ValueKind,
-};
+use super::spec::{Axis, AxisValue, Continuation, Role, SweepFile};
 use crate::error::{Error, Result};
 use crate::model::layout::LaneParams;
-use crate::model::{
-    read_toml_value, CaseFile, NodeTable, OperatingPoint, PairModel, Schedule, Speed,
-};
+use crate::model::{read_toml_value, CaseFile, NodeTable, OperatingPoint, PairModel, Schedule};
 use sha2::{Digest, Sha256};
 use std::ops::Range;
 
@@ -244,21 +240,14 @@ impl Plan {
                     set_path(&mut doc, a.path, a.values[i].to_toml(a.kind))?;
                 }
             }
-            if let Some(si) = speed_axis {
+            // Lane axes (speed included) are not written into the document: they are applied
+            // to the operating point numerically (`apply_lane`), the speed's keys removed so
+            // the swept speed replaces the file's, whatever its unit.
+            if speed_axis.is_some() {
                 if let Some(op) = doc.get_mut("operating").and_then(|o| o.as_table_mut()) {
                     for k in SPEED_KEYS {
                         op.remove(k);
                     }
-                }
-                set_path(
-                    &mut doc,
-                    axes[si].path,
-                    axes[si].values[0].to_toml(ValueKind::Number),
-                )?;
-            }
-            for a in &axes[structural..] {
-                if let Role::Lane(_) = a.role {
-                    set_path(&mut doc, a.path, a.values[0].to_toml(a.kind))?;
                 }
             }
             Ok(doc)
@@ -268,7 +257,26 @@ impl Plan {
             let text = toml::to_string(&doc).unwrap_or_default();
             let case = CaseFile::from_value(doc, &file.path)?;
             let pair = PairModel::from_case(&case)?;
-            let base = OperatingPoint::from_spec(&case.spec, pair.geometry.backlash_m * 1e6)?;
+            // The base point: the file's values with every lane axis at its first value.
+            let speed = speed_axis.map(|si| {
+                let mut p = OperatingPoint::placeholder();
+                apply_lane(&mut p, &axes[si], &axes[si].values[0]);
+                p.speed
+            });
+            let mut base = OperatingPoint::read(&case.spec, pair.geometry.backlash_m * 1e6, speed)?;
+            for a in &axes[structural..] {
+                apply_lane(&mut base, a, &a.values[0]);
+            }
+            base.validate().map_err(|e| match e {
+                // A lane axis's first value breaks a rule: name the sweep key.
+                Error::Input { field, value, rule } => {
+                    match axes.iter().find(|a| a.path == field) {
+                        Some(a) => Error::input(format!("sweep.{}", a.written), value, rule),
+                        None => Error::Input { field, value, rule },
+                    }
+                }
+                other => other,
+            })?;
             // The document names pair files by path only: hash what they resolved to (the pair,
             // its material, k_m, m_e, f_n), so a changed pair file is a different plan.
             let text = format!(
@@ -552,19 +560,12 @@ fn decode(mut i: usize, axes: &[Axis]) -> Vec<usize> {
     out
 }
 
-/// Writes a lane axis value into an operating point.
+/// Writes a lane axis value into an operating point (the key registry's setter).
 fn apply_lane(p: &mut OperatingPoint, a: &Axis, v: &AxisValue) {
     let x = v.num();
     match a.role {
-        Role::Speed(SpeedKind::RadPerS) => p.speed = Speed::RadPerS(x),
-        Role::Speed(SpeedKind::Rpm) => p.speed = Speed::Rpm(x),
-        Role::Speed(SpeedKind::Ratio) => p.speed = Speed::Ratio(x),
-        Role::Lane(LaneField::Load) => p.load_n_per_mm = x,
-        Role::Lane(LaneField::Backlash) => p.backlash_um = x,
-        Role::Lane(LaneField::Damping) => p.damping_ratio = x,
-        Role::Lane(LaneField::Ste) => p.ste_amplitude_um = x,
-        Role::Lane(LaneField::InitialDte) => p.dte0_um = Some(x),
-        Role::Lane(LaneField::InitialVelocity) => p.dte_velocity_mm_s = x,
+        Role::Speed(kind) => p.speed = kind.speed(x),
+        Role::Lane(field) => field.set(p, x),
         Role::Structural | Role::PairFile => {}
     }
 }

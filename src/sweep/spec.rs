@@ -31,251 +31,8 @@ use crate::model::{apply_overrides, read_toml_value};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
-/// What a sweepable key does to a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Role {
-    /// The speed axis (one of three ways to give it). Lane axis.
-    Speed(SpeedKind),
-    /// A per-lane operating value, applied numerically (no TOML per point).
-    Lane(LaneField),
-    /// Changes the pair model (geometry, material, mass, stiffness): resolved once per
-    /// distinct combination through the TOML override path.
-    Structural,
-    /// `pair = ["a.toml", "b.toml"]`: a list of pair files (structural).
-    PairFile,
-}
-
-/// The three ways to give the speed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SpeedKind {
-    /// `operating.pinion_speed_rad_s`.
-    RadPerS,
-    /// `operating.pinion_speed_rpm`.
-    Rpm,
-    /// `operating.speed_ratio` (f_mesh / f_n).
-    Ratio,
-}
-
-/// Per-lane operating values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LaneField {
-    /// `operating.load_n_per_mm` \[N/mm\].
-    Load,
-    /// `operating.backlash_um` \[µm\].
-    Backlash,
-    /// `dynamics.damping_ratio` \[-\].
-    Damping,
-    /// `excitation.ste_amplitude_um` \[µm\].
-    Ste,
-    /// `initial.dte_um` \[µm\].
-    InitialDte,
-    /// `initial.dte_velocity_mm_s` \[mm/s\].
-    InitialVelocity,
-}
-
-/// The value type a key takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ValueKind {
-    /// A real number.
-    Number,
-    /// A `[pinion, wheel]` pair of numbers.
-    Pair,
-    /// A `[pinion, wheel]` pair of integers.
-    IntPair,
-    /// A file path (string).
-    Path,
-}
-
-/// One sweepable key of the case file.
-#[derive(Debug, Clone, Copy)]
-pub struct KeyInfo {
-    /// Dotted path in the case file; `[i]` addresses one element of a two-element input.
-    pub path: &'static str,
-    /// Column name(s) in results.csv (two for a whole `[pinion, wheel]` pair: pinion first).
-    pub columns: &'static [&'static str],
-    /// What the key does.
-    pub role: Role,
-    /// The value type.
-    pub kind: ValueKind,
-}
-
-macro_rules! key {
-    ($path:expr, [$($c:expr),+], $role:expr, $kind:expr) => {
-        KeyInfo { path: $path, columns: &[$($c),+], role: $role, kind: $kind }
-    };
-}
-
-use Role::{Lane, PairFile, Speed, Structural};
-use ValueKind::{IntPair, Number, Pair, Path as PathKind};
-
-/// Every key a `[sweep]` table may name.
-pub const SWEEPABLE: &[KeyInfo] = &[
-    key!(
-        "operating.pinion_speed_rad_s",
-        ["pinion_speed_rad_s"],
-        Speed(SpeedKind::RadPerS),
-        Number
-    ),
-    key!(
-        "operating.pinion_speed_rpm",
-        ["pinion_speed_rpm"],
-        Speed(SpeedKind::Rpm),
-        Number
-    ),
-    key!(
-        "operating.speed_ratio",
-        ["speed_ratio"],
-        Speed(SpeedKind::Ratio),
-        Number
-    ),
-    key!(
-        "operating.load_n_per_mm",
-        ["load_n_per_mm"],
-        Lane(LaneField::Load),
-        Number
-    ),
-    key!(
-        "operating.backlash_um",
-        ["backlash_um"],
-        Lane(LaneField::Backlash),
-        Number
-    ),
-    key!(
-        "dynamics.damping_ratio",
-        ["damping_ratio"],
-        Lane(LaneField::Damping),
-        Number
-    ),
-    key!(
-        "excitation.ste_amplitude_um",
-        ["ste_amplitude_um"],
-        Lane(LaneField::Ste),
-        Number
-    ),
-    key!(
-        "initial.dte_um",
-        ["initial_dte_um"],
-        Lane(LaneField::InitialDte),
-        Number
-    ),
-    key!(
-        "initial.dte_velocity_mm_s",
-        ["initial_dte_velocity_mm_s"],
-        Lane(LaneField::InitialVelocity),
-        Number
-    ),
-    key!("pair", ["pair"], PairFile, PathKind),
-    key!("pair.module_mm", ["module_mm"], Structural, Number),
-    key!("pair.face_width_mm", ["face_width_mm"], Structural, Number),
-    key!(
-        "pair.center_distance_mm",
-        ["center_distance_mm"],
-        Structural,
-        Number
-    ),
-    key!(
-        "pair.pressure_angle_deg",
-        ["pressure_angle_deg"],
-        Structural,
-        Number
-    ),
-    key!(
-        "pair.addendum_coeff",
-        ["addendum_coeff"],
-        Structural,
-        Number
-    ),
-    key!(
-        "pair.dedendum_coeff",
-        ["dedendum_coeff"],
-        Structural,
-        Number
-    ),
-    key!(
-        "pair.tool_tip_radius_coeff",
-        ["tool_tip_radius_coeff"],
-        Structural,
-        Number
-    ),
-    key!(
-        "pair.profile_shift",
-        ["pinion_profile_shift", "wheel_profile_shift"],
-        Structural,
-        Pair
-    ),
-    key!(
-        "pair.profile_shift[0]",
-        ["pinion_profile_shift"],
-        Structural,
-        Number
-    ),
-    key!(
-        "pair.profile_shift[1]",
-        ["wheel_profile_shift"],
-        Structural,
-        Number
-    ),
-    key!(
-        "pair.teeth",
-        ["pinion_teeth", "wheel_teeth"],
-        Structural,
-        IntPair
-    ),
-    key!(
-        "pair.bore_diameter_mm",
-        ["pinion_bore_diameter_mm", "wheel_bore_diameter_mm"],
-        Structural,
-        Pair
-    ),
-    key!(
-        "material.youngs_modulus_gpa",
-        ["youngs_modulus_gpa"],
-        Structural,
-        Number
-    ),
-    key!(
-        "material.poisson_ratio",
-        ["poisson_ratio"],
-        Structural,
-        Number
-    ),
-    key!(
-        "material.density_kg_m3",
-        ["density_kg_m3"],
-        Structural,
-        Number
-    ),
-    key!(
-        "dynamics.natural_frequency_hz",
-        ["natural_frequency_hz"],
-        Structural,
-        Number
-    ),
-    key!(
-        "dynamics.equivalent_mass_kg",
-        ["equivalent_mass_kg"],
-        Structural,
-        Number
-    ),
-    key!(
-        "dynamics.inertia_kg_m2",
-        ["pinion_inertia_kg_m2", "wheel_inertia_kg_m2"],
-        Structural,
-        Pair
-    ),
-    key!(
-        "stiffness.mean_n_per_um",
-        ["mean_stiffness_n_per_um"],
-        Structural,
-        Number
-    ),
-];
-
-/// Keys of `[sweep]` that are settings, not axes.
-pub const SETTINGS: &[&str] = &["continuation", "chunk_lanes"];
+pub use super::keys::*;
+use crate::model::columns::ColumnInfo;
 
 /// Continuation along the speed axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
@@ -347,6 +104,13 @@ impl std::fmt::Display for AxisValue {
     }
 }
 
+fn column_names<S: serde::Serializer>(
+    c: &&'static [ColumnInfo],
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    s.collect_seq(c.iter().map(|c| c.name))
+}
+
 /// One axis of the grid, as written and as resolved to a key.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Axis {
@@ -354,8 +118,9 @@ pub struct Axis {
     pub written: String,
     /// The resolved dotted path.
     pub path: &'static str,
-    /// Result columns.
-    pub columns: &'static [&'static str],
+    /// Result columns (serialised by name).
+    #[serde(serialize_with = "column_names")]
+    pub columns: &'static [ColumnInfo],
     /// The key's role.
     pub role: Role,
     #[serde(skip)]
@@ -414,112 +179,6 @@ fn is_range(t: &toml::Table) -> bool {
     ["from", "to", "steps", "scale"]
         .iter()
         .any(|k| t.contains_key(*k))
-}
-
-/// The registry entries a written key can mean (before looking at the values).
-fn candidates(written: &str) -> Vec<&'static KeyInfo> {
-    if let Some(k) = SWEEPABLE.iter().find(|k| k.path == written) {
-        return vec![k];
-    }
-    if written.contains('.') {
-        return vec![];
-    }
-    let base = |p: &str| {
-        p.rsplit('.')
-            .next()
-            .unwrap_or(p)
-            .split('[')
-            .next()
-            .unwrap_or("")
-            .to_string()
-    };
-    let exact: Vec<_> = SWEEPABLE
-        .iter()
-        .filter(|k| k.path.rsplit('.').next() == Some(written))
-        .collect();
-    if written.contains('[') {
-        return exact;
-    }
-    let all: Vec<_> = SWEEPABLE
-        .iter()
-        .filter(|k| base(k.path) == written)
-        .collect();
-    if all.is_empty() {
-        exact
-    } else {
-        all
-    }
-}
-
-/// Resolves a written key against the registry, using the value type to tell a whole
-/// `[pinion, wheel]` key from its elements.
-pub fn resolve_key(written: &str, value: &toml::Value) -> Result<&'static KeyInfo> {
-    let cands = candidates(written);
-    if cands.is_empty() {
-        let paths: Vec<&str> = SWEEPABLE.iter().map(|k| k.path).collect();
-        let hint = if written.starts_with("integration.")
-            || [
-                "steps_per_mesh",
-                "transient_mesh_cycles",
-                "record_mesh_cycles",
-            ]
-            .contains(&written)
-        {
-            "the schedule is shared by all lanes of a sweep: set it in [integration], not [sweep]"
-                .to_string()
-        } else {
-            format!(
-                "unknown sweep key; sweepable keys are {}, plus the settings {}",
-                paths.join(", "),
-                SETTINGS.join(", ")
-            )
-        };
-        return Err(bad(written, value, hint));
-    }
-    if cands.len() == 1 {
-        return Ok(cands[0]);
-    }
-    // Several keys share the bare name: let the value type decide (pairs vs scalars).
-    let first = first_value(value);
-    let wants_pair = matches!(first, Some(toml::Value::Array(_)));
-    let fit: Vec<_> = cands
-        .iter()
-        .copied()
-        .filter(|k| matches!(k.kind, ValueKind::Pair | ValueKind::IntPair) == wants_pair)
-        .collect();
-    if fit.len() == 1 {
-        return Ok(fit[0]);
-    }
-    let names: Vec<String> = fit
-        .iter()
-        .chain(if fit.is_empty() {
-            cands.iter()
-        } else {
-            [].iter()
-        })
-        .map(|k| k.path.to_string())
-        .collect();
-    Err(bad(
-        written,
-        value,
-        format!(
-            "ambiguous bare name: it could be {}; write the dotted path{}",
-            names.join(" or "),
-            if wants_pair {
-                ""
-            } else {
-                " (quoted, e.g. \"pair.profile_shift[0]\"), or give [pinion, wheel] pairs"
-            }
-        ),
-    ))
-}
-
-fn first_value(v: &toml::Value) -> Option<&toml::Value> {
-    match v {
-        toml::Value::Array(a) => a.first(),
-        toml::Value::Table(_) => None,
-        other => Some(other),
-    }
 }
 
 fn number(key: &str, v: &toml::Value) -> Result<f64> {

@@ -6,14 +6,14 @@ use crate::error::{Error, Result};
 use crate::model::layout::{ChunkUniform, LANE_PARAMS_F32_BYTES, LANE_STATE_F32_BYTES};
 use std::num::NonZeroU64;
 
-/// The WGSL source of the kernel body (`shaders/rk4.wgsl`); an entry-point file is appended.
+/// The WGSL source of the kernel body (`shaders/rk4.wgsl`); the generated prelude
+/// ([`crate::model::layout::wgsl_prelude`]) goes before it, an entry-point file after it.
 pub const RK4_WGSL: &str = include_str!("../../../shaders/rk4.wgsl");
 /// The portable entry point (`shaders/rk4_entry.wgsl`).
 pub const RK4_ENTRY_WGSL: &str = include_str!("../../../shaders/rk4_entry.wgsl");
 /// The entry point that shares table reads through subgroup broadcasts
 /// (`shaders/rk4_entry_subgroup.wgsl`; needs `Features::SUBGROUP`, subgroups of ≥ 8).
 pub const RK4_ENTRY_SUBGROUP_WGSL: &str = include_str!("../../../shaders/rk4_entry_subgroup.wgsl");
-
 /// Entry point of the kernel.
 pub const ENTRY_POINT: &str = "main";
 
@@ -21,9 +21,7 @@ pub const ENTRY_POINT: &str = "main";
 /// best of 32–256 on lavapipe (see the README's bench figures).
 pub const DEFAULT_WORKGROUP_SIZE: u32 = 64;
 
-/// vec4s of the shader's uniform table copy (binding 4): 64 KiB, WebGPU's default uniform
-/// binding limit.
-pub const UNIFORM_TABLE_VEC4S: u32 = 4096;
+pub use crate::model::layout::UNIFORM_TABLE_VEC4S;
 
 /// The pipelines (one per tooth-pair slot count and table memory) and their bind-group layout.
 pub struct Rk4Kernel {
@@ -40,20 +38,18 @@ pub struct Rk4Kernel {
     pub subgroup_loads: bool,
 }
 
-/// The full shader: the kernel body with a uniform table copy of `vec4s` vec4s (the only line
-/// the host rewrites) and the subgroup or the portable entry point.
+/// The full shader: the prelude generated from `src/model/layout.rs` (with a uniform table
+/// copy of `vec4s` vec4s), `shaders/rk4.wgsl`, and the subgroup or the portable entry point.
 pub fn shader_source(vec4s: u32, subgroup_loads: bool) -> String {
-    let default = format!("const UNIFORM_TABLE_VEC4S: u32 = {UNIFORM_TABLE_VEC4S}u;");
-    let body = RK4_WGSL.replace(
-        &default,
-        &format!("const UNIFORM_TABLE_VEC4S: u32 = {vec4s}u;"),
-    );
     let entry = if subgroup_loads {
         RK4_ENTRY_SUBGROUP_WGSL
     } else {
         RK4_ENTRY_WGSL
     };
-    format!("{body}\n{entry}")
+    format!(
+        "{}\n{RK4_WGSL}\n{entry}",
+        crate::model::layout::wgsl_prelude(vec4s)
+    )
 }
 
 /// True when `ctx` can run the subgroup entry point: `Features::SUBGROUP` on the device and

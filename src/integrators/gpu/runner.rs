@@ -212,17 +212,12 @@ pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
 
 /// Bytes of one table on the device: 2M + 1 nodes (node 2M repeats node 0) of 8 f32.
 pub fn device_table_bytes(batch: &Batch) -> u64 {
-    ((batch.table_len() + NODE_STRIDE) * 4) as u64
+    (batch.kernel_table_len() * 4) as u64
 }
 
-/// The device form of tables `range`: f32, each followed by a copy of its node 0.
+/// The device form of tables `range`: the kernel tables in f32.
 fn device_tables(batch: &Batch, range: std::ops::Range<usize>) -> Vec<f32> {
-    let mut out = Vec::with_capacity(range.len() * (batch.table_len() + NODE_STRIDE));
-    for t in &batch.tables[range] {
-        out.extend(t.data.iter().map(|&x| x as f32));
-        out.extend(t.data[..NODE_STRIDE].iter().map(|&x| x as f32));
-    }
-    out
+    batch.kernel_tables::<f32>(range)
 }
 
 /// Device buffers of a run, sized for its largest batch and reused while they are big enough.

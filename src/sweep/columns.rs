@@ -1,0 +1,274 @@
+//! The `results.csv` layout, joined from the column registry: the run's own columns (declared
+//! here), the swept inputs (declared with their keys in [`super::keys::SWEEPABLE`]) and the
+//! metrics (declared in [`crate::model::METRICS`]). [`lookup`] finds any column's
+//! description; [`header`] and [`ResultRow`] are the one place the column order is decided.
+//!
+//! Order: `point_id`, (`direction`), the swept inputs in grid order, `pinion_speed_rad_s` (when
+//! the speed is not swept in rad/s), (`start_dte_um`, `start_dte_velocity_mm_s` with
+//! continuation), the metrics. Inputs that are also metrics (`speed_ratio`,
+//! `natural_frequency_hz`) appear once, in the metric column.
+
+use super::keys::{input_column, Role, SpeedKind, ValueKind};
+use super::plan::{Direction, Plan};
+use super::spec::{AxisValue, Continuation};
+use crate::model::columns::{Cell, ColumnInfo, ColumnKind};
+use crate::model::layout::{LaneParams, LaneState};
+use crate::model::{finalize, metric, Metrics, METRICS};
+
+/// `point_id`: the point's mixed-radix grid index.
+pub const POINT_ID: ColumnInfo = ColumnInfo {
+    name: "point_id",
+    label: "point id",
+    kind: ColumnKind::Integer,
+    doc: "the point's index in the grid (structural axes slowest, speed fastest)",
+};
+
+/// `direction`: the continuation branch (`continuation = "both"` only).
+pub const DIRECTION: ColumnInfo = ColumnInfo {
+    name: "direction",
+    label: "continuation direction",
+    kind: ColumnKind::Categorical(&["up", "down"]),
+    doc: "the branch of a continuation line: `up` or `down` in speed",
+};
+
+/// `pinion_speed_rad_s` when the speed is swept another way: the speed key's own column.
+fn pinion_speed() -> &'static ColumnInfo {
+    input_column("pinion_speed_rad_s").expect("the speed key is registered")
+}
+
+/// `start_dte_um`: x_d at the start of a continuation point (the previous point's end).
+pub const START_DTE: ColumnInfo = ColumnInfo {
+    name: "start_dte_um",
+    label: "start DTE x_d [µm]",
+    kind: ColumnKind::Number,
+    doc: "x_d at the start of the point (continuation: the previous speed's final state)",
+};
+
+/// `start_dte_velocity_mm_s`: dx_d/dt at the start of a continuation point.
+pub const START_VELOCITY: ColumnInfo = ColumnInfo {
+    name: "start_dte_velocity_mm_s",
+    label: "start DTE velocity [mm/s]",
+    kind: ColumnKind::Number,
+    doc: "dx_d/dt at the start of the point (continuation)",
+};
+
+/// The run's own columns (neither a swept key nor a metric).
+pub const RUN_COLUMNS: [ColumnInfo; 4] = [POINT_ID, DIRECTION, START_DTE, START_VELOCITY];
+
+/// The description of any results column: a run column, a swept input or a metric.
+pub fn lookup(name: &str) -> Option<&'static ColumnInfo> {
+    RUN_COLUMNS
+        .iter()
+        .find(|c| c.name == name)
+        .or_else(|| input_column(name))
+        .or_else(|| metric(name).map(|m| &m.info))
+}
+
+/// True for columns that are pure outputs of a simulation (never a swept input).
+pub fn is_output_column(name: &str) -> bool {
+    name == POINT_ID.name || name == "converged" || crate::model::is_response_metric(name)
+}
+
+/// True when an axis's column is written in the metric columns instead (speed ratio, f_n).
+fn written_as_metric(col: &ColumnInfo) -> bool {
+    metric(col.name).is_some()
+}
+
+/// The columns of results.csv for `plan`.
+pub fn header(plan: &Plan) -> Vec<String> {
+    let mut c = vec![POINT_ID.name.to_string()];
+    if plan.continuation == Continuation::Both {
+        c.push(DIRECTION.name.into());
+    }
+    for a in &plan.axes {
+        for col in a.columns {
+            if !written_as_metric(col) {
+                c.push(col.name.to_string());
+            }
+        }
+    }
+    if !c.iter().any(|x| x == pinion_speed().name) {
+        c.push(pinion_speed().name.into());
+    }
+    if plan.continuation != Continuation::None {
+        c.push(START_DTE.name.into());
+        c.push(START_VELOCITY.name.into());
+    }
+    c.extend(METRICS.iter().map(|m| m.info.name.to_string()));
+    c
+}
+
+/// One typed row of results.csv.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResultRow {
+    /// The point id.
+    pub point_id: u64,
+    /// The continuation branch (`continuation = "both"` only).
+    pub direction: Option<Direction>,
+    /// The swept inputs' cells, in header order (the values the lane integrated).
+    pub inputs: Vec<Cell>,
+    /// The pinion speed \[rad/s\], when it is not a swept input.
+    pub pinion_speed_rad_s: Option<f64>,
+    /// Start x_d \[µm\] and dx_d/dt \[mm/s\] (continuation only).
+    pub start: Option<(f64, f64)>,
+    /// The lane's metrics.
+    pub metrics: Metrics,
+}
+
+impl ResultRow {
+    /// The row of `point` from its lane parameters and final state.
+    pub fn new(
+        plan: &Plan,
+        point: usize,
+        direction: Option<Direction>,
+        lane: &LaneParams<f64>,
+        state: &LaneState<f64>,
+    ) -> Self {
+        let (combo, op) = plan.point(point);
+        let f_mesh = op.mesh_frequency_hz(&combo.pair);
+        let mut m = finalize(
+            state,
+            lane,
+            &plan.schedule,
+            f_mesh,
+            combo.pair.natural_frequency_hz(),
+        );
+        let idx = plan.indices(point);
+        let mut inputs = Vec::new();
+        let mut speed_in_rad_s = false;
+        for (a, &i) in plan.axes.iter().zip(&idx) {
+            let v = &a.values[i];
+            match a.role {
+                // The speed the lane ran at, as it was given.
+                Role::Speed(kind) => {
+                    let x = kind.value(op.speed).unwrap_or(f64::NAN);
+                    match kind {
+                        SpeedKind::Ratio => m.speed_ratio = x,
+                        SpeedKind::RadPerS => {
+                            speed_in_rad_s = true;
+                            inputs.push(Cell::Num(x));
+                        }
+                        SpeedKind::Rpm => inputs.push(Cell::Num(x)),
+                    }
+                }
+                // The lane's own value (what it integrated).
+                Role::Lane(field) => inputs.push(Cell::Num(field.get(&op))),
+                Role::Structural | Role::PairFile => {
+                    if a.columns.len() == 1 && written_as_metric(&a.columns[0]) {
+                        // natural_frequency_hz: the exact input value, in the metric column.
+                        m.natural_frequency_hz = v.num();
+                    } else {
+                        inputs.extend(axis_cells(v, a.kind));
+                    }
+                }
+            }
+        }
+        ResultRow {
+            point_id: point as u64,
+            direction: if plan.continuation == Continuation::Both {
+                direction
+            } else {
+                None
+            },
+            inputs,
+            pinion_speed_rad_s: (!speed_in_rad_s).then(|| op.pinion_speed_rad_s(&combo.pair)),
+            start: (plan.continuation != Continuation::None)
+                .then_some((lane.dte0_um, lane.velocity0 * f_mesh * 1e-3)),
+            metrics: m,
+        }
+    }
+
+    /// The typed cells in header order.
+    pub fn cells(&self) -> Vec<Cell> {
+        let mut c = vec![Cell::Int(self.point_id)];
+        if let Some(d) = self.direction {
+            c.push(Cell::Text(d.as_str().into()));
+        }
+        c.extend(self.inputs.iter().cloned());
+        if let Some(w) = self.pinion_speed_rad_s {
+            c.push(Cell::Num(w));
+        }
+        if let Some((q, v)) = self.start {
+            c.push(Cell::Num(q));
+            c.push(Cell::Num(v));
+        }
+        c.extend(METRICS.iter().map(|col| col.cell(&self.metrics)));
+        c
+    }
+
+    /// The CSV cells in header order.
+    pub fn csv_cells(&self) -> Vec<String> {
+        self.cells().iter().map(Cell::csv).collect()
+    }
+}
+
+impl serde::Serialize for ResultRow {
+    /// A row serialises as the sequence of its CSV cells (header order).
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let cells = self.csv_cells();
+        let mut seq = s.serialize_seq(Some(cells.len()))?;
+        for c in &cells {
+            seq.serialize_element(c)?;
+        }
+        seq.end()
+    }
+}
+
+/// The cells of a structural axis value (one per `[pinion, wheel]` element).
+fn axis_cells(v: &AxisValue, kind: ValueKind) -> Vec<Cell> {
+    match v {
+        AxisValue::Num(x) => vec![Cell::Num(*x)],
+        AxisValue::Pair(p) if kind == ValueKind::IntPair => {
+            p.iter().map(|x| Cell::Int(*x as u64)).collect()
+        }
+        AxisValue::Pair(p) => p.iter().map(|x| Cell::Num(*x)).collect(),
+        AxisValue::Path(s) => vec![Cell::Text(s.clone())],
+    }
+}
+
+/// The plot label (with unit) of a column; a readable fallback for columns the registry does
+/// not know (foreign CSV files).
+pub fn label(name: &str) -> String {
+    match lookup(name) {
+        Some(c) => c.label.to_string(),
+        None => name.replace('_', " "),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_column_name_is_declared_once() {
+        let mut names: Vec<&str> = RUN_COLUMNS.iter().map(|c| c.name).collect();
+        for k in super::super::keys::SWEEPABLE {
+            for c in k.columns {
+                if written_as_metric(c) {
+                    continue;
+                }
+                // Two keys may write one column (`profile_shift` and its elements); the
+                // descriptions must then agree.
+                if let Some(other) = input_column(c.name) {
+                    assert_eq!(other, c, "{}", c.name);
+                }
+                if !names.contains(&c.name) {
+                    names.push(c.name);
+                }
+            }
+        }
+        for m in METRICS {
+            assert!(
+                !names.contains(&m.info.name),
+                "{} declared twice",
+                m.info.name
+            );
+            names.push(m.info.name);
+        }
+        for n in &names {
+            assert!(lookup(n).is_some(), "{n}");
+            assert!(!lookup(n).unwrap().label.is_empty(), "{n}");
+        }
+    }
+}
