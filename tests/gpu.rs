@@ -12,8 +12,8 @@ use gearsweep::integrators::gpu::runner::{plan, BatchLimits, LOOP_ITERATION_BUDG
 use gearsweep::integrators::gpu::{GpuEngine, GpuOptions, TableMemory};
 use gearsweep::integrators::{Batch, Control, Engine};
 use gearsweep::model::layout::{
-    self, LaneInputs, LaneParams, LaneState, LANE_PARAMS_F32_BYTES, LANE_STATE_F32_BYTES,
-    MAX_PERIOD,
+    self, LaneInputs, LaneParams, LaneState, WgslStruct, LANE_PARAMS_F32_BYTES,
+    LANE_STATE_F32_BYTES, MAX_PERIOD,
 };
 use gearsweep::model::{finalize, Metrics, NodeTable, Regime, Schedule};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -126,49 +126,39 @@ fn shader_validates_and_its_structs_match_layout_rs() {
     );
     let mut layouter = naga::proc::Layouter::default();
     layouter.update(module.to_ctx()).expect("layout");
-    let size_of = |name: &str| {
-        let (h, _) = module
+    // Every member of the three shared structs: name, order, offset and size as in Rust.
+    fn check_struct<S: WgslStruct>(
+        module: &naga::Module,
+        layouter: &naga::proc::Layouter,
+        rust_size: usize,
+    ) -> usize {
+        let (h, ty) = module
             .types
             .iter()
-            .find(|(_, t)| t.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("no struct {name}"));
-        layouter[h].size as usize
-    };
-    assert_eq!(size_of("LaneParams"), LANE_PARAMS_F32_BYTES);
-    assert_eq!(size_of("LaneState"), LANE_STATE_F32_BYTES);
-    assert_eq!(
-        size_of("ChunkUniform"),
-        std::mem::size_of::<layout::ChunkUniform>()
-    );
-    // Field order: LaneState's u32 block starts after 12 floats and two rings, as in Rust.
-    let (_, st) = module
-        .types
-        .iter()
-        .find(|(_, t)| t.name.as_deref() == Some("LaneState"))
-        .unwrap();
-    if let naga::TypeInner::Struct { members, .. } = &st.inner {
-        let off = |n: &str| {
-            members
-                .iter()
-                .find(|m| m.name.as_deref() == Some(n))
-                .unwrap()
-                .offset as usize
+            .find(|(_, t)| t.name.as_deref() == Some(S::NAME))
+            .unwrap_or_else(|| panic!("no struct {}", S::NAME));
+        assert_eq!(layouter[h].size as usize, rust_size, "{} size", S::NAME);
+        let naga::TypeInner::Struct { members, .. } = &ty.inner else {
+            panic!("{} is not a struct", S::NAME)
         };
-        assert_eq!(off("ring"), std::mem::offset_of!(LaneState<f32>, ring));
-        assert_eq!(
-            off("maxdiff"),
-            std::mem::offset_of!(LaneState<f32>, maxdiff)
-        );
-        assert_eq!(
-            off("n_separated"),
-            std::mem::offset_of!(LaneState<f32>, n_separated)
-        );
-        assert_eq!(off("status"), std::mem::offset_of!(LaneState<f32>, status));
-        assert_eq!(
-            off("poincare"),
-            std::mem::offset_of!(LaneState<f32>, poincare)
-        );
+        let rust = S::members();
+        assert_eq!(members.len(), rust.len(), "{} member count", S::NAME);
+        for (m, r) in members.iter().zip(&rust) {
+            assert_eq!(m.name.as_deref(), Some(r.name), "{} member order", S::NAME);
+            assert_eq!(m.offset as usize, r.offset, "{}.{} offset", S::NAME, r.name);
+            let size = layouter[m.ty].size as usize;
+            assert_eq!(size, r.size, "{}.{} size", S::NAME, r.name);
+        }
+        rust.len()
     }
+    let n = check_struct::<LaneParams<f32>>(&module, &layouter, LANE_PARAMS_F32_BYTES)
+        + check_struct::<LaneState<f32>>(&module, &layouter, LANE_STATE_F32_BYTES)
+        + check_struct::<layout::ChunkUniform>(
+            &module,
+            &layouter,
+            std::mem::size_of::<layout::ChunkUniform>(),
+        );
+    assert_eq!(n, 9 + 20 + 8, "every member checked");
     // The shader's constants equal the Rust ones.
     let konst = |name: &str| -> f64 {
         let c = module
@@ -189,7 +179,9 @@ fn shader_validates_and_its_structs_match_layout_rs() {
     assert_eq!(konst("BACK"), layout::contact::BACK as f64);
     assert_eq!(konst("STATUS_DIVERGED"), layout::status::DIVERGED as f64);
     assert_eq!(konst("DIVERGED_UM"), layout::DIVERGED_UM);
-    // Four bindings in group 0, and the workgroup-size override.
+    assert_eq!(konst("NODE_STRIDE"), layout::NODE_STRIDE as f64);
+    assert_eq!(konst("NODE_VEC4S"), (layout::NODE_STRIDE / 4) as f64);
+    // Five bindings in group 0, and the pipeline overrides.
     let mut bindings: Vec<u32> = module
         .global_variables
         .iter()
@@ -307,6 +299,11 @@ fn plan_pads_table_groups_and_respects_limits() {
 /// Asserts every metric of a periodic lane within 1e-3 relative (DTE quantities: of the DTE
 /// amplitude; fractions and counts per cycle: absolute); returns the largest deviation.
 fn assert_periodic_close(i: usize, c: &Metrics, g: &Metrics) -> f64 {
+    assert_periodic_within(i, c, g, 1e-3)
+}
+
+/// [`assert_periodic_close`] with tolerance `tol`.
+fn assert_periodic_within(i: usize, c: &Metrics, g: &Metrics, tol: f64) -> f64 {
     assert_eq!(c.regime, g.regime, "lane {i}: regime");
     assert_eq!(c.period, g.period, "lane {i}: period");
     assert!(g.converged, "lane {i}: not converged");
@@ -346,7 +343,7 @@ fn assert_periodic_close(i: usize, c: &Metrics, g: &Metrics) -> f64 {
     for (name, x, y, scale) in checks {
         let d = rel(x, y, scale);
         assert!(
-            d <= 1e-3,
+            d <= tol,
             "lane {i} {name}: cpu {x} gpu {y} (deviation {d:.2e} of {scale})"
         );
         worst = worst.max(d);
@@ -389,6 +386,98 @@ fn periodic_regimes_match_the_f64_cpu_within_1e3() {
         n_none >= 10 && n_single >= 5,
         "too few periodic cases: {n_none} no-impact, {n_single} single-sided"
     );
+}
+
+/// A 3-slot table whose slots differ in stiffness and unloaded gap (checks the node packing:
+/// a slot or component read from the wrong float changes the response).
+fn three_slot_table(m: u32) -> NodeTable {
+    use std::f64::consts::TAU;
+    NodeTable::build(
+        m,
+        1.0,
+        &|phi: f64| {
+            [
+                0.5 + 0.2 * (TAU * phi).sin(),
+                0.3 + 0.1 * (TAU * phi).cos(),
+                0.2 + 0.05 * (2.0 * TAU * phi).sin(),
+            ]
+        },
+        &|phi: f64| [0.05 * (TAU * phi).sin(), -0.03 * (TAU * phi).cos(), 0.02],
+    )
+}
+
+#[test]
+fn f32_cpu_engine_mirrors_the_shader() {
+    let Some(mut gpu) = default_gpu() else { return };
+    // The f32 CPU engine runs kernel.rs, the GPU the shader; the two have one structure, one
+    // table layout and one lane layout. They are not bit-identical on lavapipe (its LLVM
+    // rounds some steps differently by one ulp — measured: the states of 1 of 4 lanes differ
+    // by 1 ulp after one mesh cycle), so the claim tested is: periodic lanes within 1e-5 of
+    // the DTE amplitude on every metric (measured worst 8.4e-6, in dte_rms from the f32
+    // sums), and the same regime and period on every impacting lane.
+    let m = 128;
+    let mut lanes = Vec::new();
+    for (table, slots) in [(0u32, 2u32), (1, 3)] {
+        for &omega in &[0.3, 0.45, 0.6, 0.8, 0.9, 1.0, 1.1, 1.25, 1.5] {
+            for &ste in &[0.05, 0.15, 0.3, 0.6, 1.0] {
+                lanes.push(lane(omega, 0.08, 1.0, 20.0, ste, 1.0, table, slots));
+            }
+        }
+    }
+    // An impacting grid: backlash 1 µm, light damping, STE up to 2 µm.
+    for a in 0..20 {
+        for w in 0..30 {
+            let omega = 0.3 + 1.2 * w as f64 / 29.0;
+            let ste = 0.05 + 2.0 * a as f64 / 19.0;
+            lanes.push(lane(
+                omega,
+                0.02,
+                1.0,
+                1.0,
+                ste,
+                1.0,
+                (a % 2) as u32,
+                2 + (a % 2) as u32,
+            ));
+        }
+    }
+    let batch = Batch {
+        schedule: sched(m, 200, 100),
+        tables: vec![synthetic_table(m, 1.54), three_slot_table(m)],
+        lanes,
+    };
+    let c32 = metrics(
+        &batch,
+        &run_batch::<f32>(&batch, &Control::default()).unwrap(),
+    );
+    let got = metrics(&batch, &gpu.run(&batch, &Control::default()).unwrap());
+    let (mut periodic, mut impacting, mut worst) = (0, 0, 0.0f64);
+    let mut differ = Vec::new();
+    for (i, (c, g)) in c32.iter().zip(&got).enumerate() {
+        assert_eq!(c.converged, g.converged, "lane {i}: divergence flag");
+        if !c.converged {
+            continue;
+        }
+        if c.regime != Regime::NoImpact {
+            impacting += 1;
+            if (c.regime, c.period) != (g.regime, g.period) {
+                differ.push((i, c.regime, c.period, g.regime, g.period));
+            }
+        }
+        if c.period != 0 && c.regime != Regime::DoubleSided && c.period == g.period {
+            periodic += 1;
+            worst = worst.max(assert_periodic_within(i, c, g, 1e-5));
+        }
+    }
+    eprintln!(
+        "f32 mirror: {periodic} periodic lanes, worst deviation {worst:.2e}; {impacting} impacting lanes, {} differ in regime or period",
+        differ.len()
+    );
+    assert!(
+        periodic >= 30 && impacting >= 200,
+        "{periodic} periodic, {impacting} impacting"
+    );
+    assert!(differ.is_empty(), "impacting lanes that differ: {differ:?}");
 }
 
 #[test]
