@@ -19,6 +19,45 @@ pub fn gp1_node_table(steps_per_mesh: u32) -> crate::Result<NodeTable> {
 /// Steps per mesh period of the standard workload.
 pub const WORKLOAD_STEPS_PER_MESH: u32 = 250;
 
+/// Most lanes `bench` runs (2²², about 1.3 GB of lane parameters and states in f64).
+pub const MAX_LANES: usize = 1 << 22;
+/// Most RK4 steps per lane `bench` runs.
+pub const MAX_STEPS: u32 = 100_000_000;
+/// Most repetitions `bench` runs.
+pub const MAX_REPEAT: usize = 1000;
+
+/// Checks `bench`'s `--lanes`, `--steps` and `--repeat` against the workload's rules (nothing
+/// is rounded or clamped silently).
+pub fn check_args(lanes: usize, steps: u32, repeat: usize) -> crate::Result<()> {
+    use crate::Error;
+    let m = WORKLOAD_STEPS_PER_MESH;
+    if !(1..=MAX_LANES).contains(&lanes) {
+        return Err(Error::input(
+            "--lanes",
+            lanes,
+            format!("must be between 1 and {MAX_LANES} (2^22; each lane holds about 320 bytes in f64)"),
+        ));
+    }
+    if steps < m || steps > MAX_STEPS || steps % m != 0 {
+        return Err(Error::input(
+            "--steps",
+            steps,
+            format!(
+                "must be a multiple of {m} (the workload's steps per mesh period) between {m} and {MAX_STEPS}; e.g. {}",
+                (steps.clamp(m, MAX_STEPS) / m * m).max(m)
+            ),
+        ));
+    }
+    if !(1..=MAX_REPEAT).contains(&repeat) {
+        return Err(Error::input(
+            "--repeat",
+            repeat,
+            format!("must be between 1 and {MAX_REPEAT} (the median of the runs is reported)"),
+        ));
+    }
+    Ok(())
+}
+
 /// The standard workload: `lanes` lanes × `steps` RK4 steps (M = 250; half transient, half
 /// recorded) on GP1's tabulated analytical stiffness (or `table`), with backlash, STE, and
 /// speed ratios 0.3–1.5 spread over the lanes so that they take every branch of the backlash law.

@@ -1,21 +1,71 @@
-//! The `gearsweep` binary: parses the command line and maps errors to exit codes
-//! (0 ok, 1 runtime failure, 2 bad input or usage).
+//! The `gearsweep` binary: parses the command line and maps errors to exit codes.
+//!
+//! * 0: done.
+//! * 1: a runtime failure (an output that cannot be written, a GPU error, a diverged
+//!   `simulate`).
+//! * 2: bad input or usage: a value that breaks a rule (the message names the field, the value
+//!   and the rule), a file that cannot be parsed, an input file that is missing or unreadable,
+//!   a refused `--out` (locked by another writer, or holding another run).
+//! * 130: interrupted by SIGINT, SIGTERM or SIGHUP; a sweep's directory is left resumable.
+//!
+//! (3 is kept for "finished, but some points diverged".)
 
 use clap::Parser;
+use gearsweep::cli::{Cli, Command};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+/// Where a command writes: an I/O error on any other path is an input that could not be read.
+fn outputs(cli: &Cli) -> Vec<PathBuf> {
+    match &cli.command {
+        Command::Sweep(a) => vec![a.out.clone()],
+        Command::Merge(a) => vec![a.out.clone()],
+        Command::Map(a) => vec![a.out.clone()],
+        Command::Simulate(a) => a.out.iter().cloned().collect(),
+        Command::Stiffness(a) => a.table.iter().chain(&a.plot).cloned().collect(),
+        Command::Bench(_) | Command::Devices(_) => vec![],
+    }
+}
+
+/// Whether `path` is an output of the command, inside one, or a directory above one.
+fn is_output(path: &Path, outputs: &[PathBuf]) -> bool {
+    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let p = abs(path);
+    outputs.iter().map(|o| abs(o)).any(|o| {
+        // Temporary siblings of an output file (`.name.PID.tmp`) count as the output.
+        let sibling_tmp = o.parent() == p.parent()
+            && o.file_name().zip(p.file_name()).is_some_and(|(a, b)| {
+                b.to_string_lossy().contains(a.to_string_lossy().as_ref())
+            });
+        p.starts_with(&o) || o.starts_with(&p) || sibling_tmp
+    })
+}
+
 fn main() -> ExitCode {
+    // Mesa's Vulkan device-select layer connects to a Wayland display to order the GPUs; with
+    // no session (no XDG_RUNTIME_DIR, as on a headless node) libwayland prints "error:
+    // XDG_RUNTIME_DIR is invalid or not set", which is no error of gearsweep's. gearsweep ranks
+    // the adapters itself, so the layer is turned off there (set before any thread starts).
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none()
+    {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    let cli = gearsweep::cli::Cli::parse();
+    let cli = Cli::parse();
+    let outs = outputs(&cli);
     match gearsweep::cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            let lib = e.chain().find_map(|c| c.downcast_ref::<gearsweep::Error>());
+            if matches!(lib, Some(gearsweep::Error::Cancelled)) {
+                eprintln!("{e}");
+                return ExitCode::from(130);
+            }
             eprintln!("error: {e:#}");
-            let input = e.downcast_ref::<gearsweep::Error>().is_some_and(|e| {
-                matches!(
-                    e,
-                    gearsweep::Error::Input { .. } | gearsweep::Error::Parse { .. }
-                )
+            let input = lib.is_some_and(|l| match l {
+                gearsweep::Error::Input { .. } | gearsweep::Error::Parse { .. } => true,
+                gearsweep::Error::Io { path, .. } => !is_output(path, &outs),
+                _ => false,
             });
             ExitCode::from(if input { 2 } else { 1 })
         }

@@ -11,19 +11,19 @@ use std::time::Instant;
 /// Arguments of `gearsweep bench`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Lanes.
+    /// Lanes (1 to 4194304).
     #[arg(long, default_value_t = 4096)]
     pub lanes: usize,
-    /// RK4 steps per lane.
+    /// RK4 steps per lane: a multiple of 250 (steps per mesh period), 250 to 100000000.
     #[arg(long, default_value_t = 20000)]
     pub steps: u32,
-    /// Repetitions (the median is reported).
+    /// Repetitions, 1 to 1000 (the median is reported).
     #[arg(long, default_value_t = 5)]
     pub repeat: usize,
     /// Run the CPU engine in f32 instead of f64.
     #[arg(long)]
     pub f32: bool,
-    /// Engine: cpu (default), gpu, or auto (GPU if an adapter exists).
+    /// Engine: cpu (default), gpu, or auto (the GPU engine on a real GPU, else the CPU engine).
     #[arg(long, value_enum, default_value_t = Backend::Cpu)]
     pub backend: Backend,
     /// GPU adapter name (substring, case-insensitive).
@@ -36,6 +36,7 @@ pub struct Args {
 
 /// Runs the benchmark and prints the median throughput.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    crate::bench::check_args(args.lanes, args.steps, args.repeat)?;
     let batch = crate::bench::standard_workload(args.lanes, args.steps, None);
     let cpu = || -> Box<dyn Engine> {
         Box::new(CpuEngine {
@@ -59,12 +60,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut engine: Box<dyn Engine> = match args.backend {
         Backend::Cpu => cpu(),
         Backend::Gpu => gpu()?,
-        Backend::Auto => match gpu() {
-            Ok(e) => e,
-            Err(e) => {
-                eprintln!("auto: no GPU ({e}); benchmarking the CPU engine");
+        Backend::Auto => match crate::integrators::backend::auto_choice(args.adapter.as_deref()) {
+            crate::integrators::backend::AutoChoice::Cpu(why) => {
+                eprintln!("auto: {why}; benchmarking the CPU engine");
                 cpu()
             }
+            crate::integrators::backend::AutoChoice::Gpu(..) => match gpu() {
+                Ok(e) => e,
+                Err(e) => {
+                    eprintln!("auto: the GPU engine did not start ({e}); benchmarking the CPU engine");
+                    cpu()
+                }
+            },
         },
     };
     // One untimed warm-up run for the GPU (pipeline compilation, buffer allocation).
@@ -72,7 +79,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         std::hint::black_box(engine.run(&batch, &Control::default())?);
     }
     let mut times = Vec::new();
-    for _ in 0..args.repeat.max(1) {
+    for _ in 0..args.repeat {
         let t = Instant::now();
         let out = engine.run(&batch, &Control::default())?;
         times.push(t.elapsed().as_secs_f64());

@@ -1,7 +1,7 @@
 //! `gearsweep map DIR/results.csv --x COL --y COL --metric COL [--where COL=VALUE ...] --out FILE`
 
 use crate::export::maps::{self, MapSpec, ResultsTable};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `gearsweep map`.
 #[derive(Debug, clap::Args)]
@@ -48,8 +48,54 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )
         .into());
     }
+    check_out(&args.results, &args.out)?;
     let table = ResultsTable::read(&args.results)?;
     maps::draw_map(&table, &spec, &args.out, None)?;
     println!("wrote {}", args.out.display());
+    Ok(())
+}
+
+/// `--out` must be neither the input nor a file of a run directory (one holding
+/// `manifest.json`) other than one in its `maps/`.
+fn check_out(results: &Path, out: &Path) -> crate::Result<()> {
+    let abs = |p: &Path| -> PathBuf {
+        // The file may not exist yet: resolve its directory, keep its name.
+        let a = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+        match (a.parent(), a.file_name()) {
+            (Some(d), Some(n)) => std::fs::canonicalize(d).map_or(a.clone(), |d| d.join(n)),
+            _ => a,
+        }
+    };
+    let (input, target) = (abs(results), abs(out));
+    let same_file = std::fs::canonicalize(out)
+        .ok()
+        .zip(std::fs::canonicalize(results).ok())
+        .is_some_and(|(a, b)| a == b);
+    if same_file || input == target {
+        return Err(crate::Error::input(
+            "--out",
+            out.display(),
+            "is the input results.csv: the map would overwrite its own data; write it elsewhere (e.g. DIR/maps/NAME.png)",
+        ));
+    }
+    for dir in target.ancestors().skip(1) {
+        if dir.join(crate::sweep::output::MANIFEST).is_file() {
+            let inside = target.strip_prefix(dir).unwrap_or(&target);
+            let in_maps = inside.components().count() >= 2
+                && inside.components().next().is_some_and(|c| c.as_os_str() == "maps");
+            if !in_maps {
+                return Err(crate::Error::input(
+                    "--out",
+                    out.display(),
+                    format!(
+                        "is a file of the run directory {} outside its maps/ (results, manifest and run.json are the run's own): write maps to {}",
+                        dir.display(),
+                        dir.join("maps").join(target.file_name().unwrap_or_default()).display()
+                    ),
+                ));
+            }
+            break;
+        }
+    }
     Ok(())
 }

@@ -15,15 +15,25 @@ pub struct Args {
     /// The sweep file, if it is no longer at the path the shards recorded (it must be the same file).
     #[arg(long, value_name = "SWEEP.toml")]
     pub file: Option<PathBuf>,
+    /// Remove the lock of --out (`gearsweep.lock`) left by a merge that is gone.
+    #[arg(long)]
+    pub break_lock: bool,
 }
 
 /// Runs `gearsweep merge`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    // A merge refused for its inputs writes nothing: the lock's directory goes again if the
+    // lock created it.
+    let lock = crate::sweep::lock::DirLock::acquire(&args.out, "--out", args.break_lock)?;
+    if let Some(n) = &lock.note {
+        eprintln!("note: {n}");
+    }
     let s = merge(&MergeOptions {
         dirs: args.dirs,
         out: args.out,
         file: args.file,
     })?;
+    drop(lock);
     println!(
         "merged {} shard(s) ({}) into {} ({} rows), run.json{}",
         s.shards,

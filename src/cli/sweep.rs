@@ -1,10 +1,16 @@
 //! `gearsweep sweep FILE.toml --out DIR [--backend auto|gpu|cpu] [--adapter NAME] [--resume]
-//! [--set key=value ...]`
+//! [--force] [--break-lock] [--dry-run] [--set key=value ...]`
+//!
+//! Exit codes: 0 done, 1 runtime failure, 2 bad input (or a refused `--out`), 130 interrupted
+//! by SIGINT, SIGTERM or SIGHUP (the directory is resumable).
 
 use crate::integrators::backend::{open_engine, Backend};
+use crate::sweep::lock::{shell_quote, DirLock, LOCK_FILE};
+use crate::sweep::output;
+use crate::sweep::run::estimate;
 use crate::sweep::{run_sweep, Plan, RunOptions, SweepFile};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -16,7 +22,8 @@ pub struct Args {
     /// Output directory: results.csv, run.json, maps/ (and chunks/ while running).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Engine: auto (GPU if an adapter exists, else CPU), gpu or cpu.
+    /// Engine: auto (the GPU engine on a real GPU, the CPU engine when the only adapters are
+    /// CPU-type such as lavapipe or there are none; it says which and why), gpu or cpu.
     #[arg(long, value_enum, default_value_t = Backend::Auto)]
     pub backend: Backend,
     /// GPU adapter name (substring, case-insensitive).
@@ -28,6 +35,18 @@ pub struct Args {
     /// Override an input value, e.g. `--set operating.load_n_per_mm=50` or `--set sweep.backlash_um=[10,20]`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Replace what DIR holds (a finished run, an unfinished one or another sweep's): the new
+    /// run is built beside it and swapped in when complete; refused if DIR holds files that are
+    /// not gearsweep's.
+    #[arg(long, conflicts_with = "resume")]
+    pub force: bool,
+    /// Remove DIR's lock (`DIR/gearsweep.lock`) left by a process that is gone, e.g. one on a
+    /// node that failed (a lock of this host whose process is gone is taken over without it).
+    #[arg(long)]
+    pub break_lock: bool,
+    /// Print the plan (points, lane-steps, estimated time and output size) and exit; writes nothing.
+    #[arg(long)]
+    pub dry_run: bool,
     /// Run only shard K of N (0-based) of the grid, or `auto` from the scheduler's environment
     /// (SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX); combine the shards with `gearsweep merge`.
     #[arg(long, value_name = "K/N|auto", value_parser = crate::sweep::shard::parse_arg)]
@@ -45,29 +64,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let shard_ident = crate::sweep::shard::identity(&plan, &shard)?;
     let (mut engine, note) = open_engine(args.backend, args.adapter.as_deref())?;
     let plan_s = t0.elapsed().as_secs_f64();
-    let _ = ctrlc::set_handler(|| {
-        if CANCEL.swap(true, Ordering::SeqCst) {
-            std::process::exit(130); // second Ctrl-C: stop now
-        }
-    });
-    let abort_after_chunks = std::env::var("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS")
-        .ok()
-        .and_then(|v| v.parse().ok());
-    let opts = RunOptions {
-        out: args.out.clone(),
-        resume: args.resume,
-        shard: (shard.index, shard.count),
-        cancel: Some(&CANCEL),
-        progress: std::io::stderr().is_terminal(),
-        abort_after_chunks,
-        backend: engine
-            .describe()
-            .split_whitespace()
-            .next()
-            .unwrap_or("")
-            .to_string(),
-        backend_note: format!("{}; {note}", engine.describe()),
-    };
     eprintln!(
         "sweep {}: {} points, {} lanes × {} steps, {} pair table(s), engine {note}",
         args.file.display(),
@@ -88,18 +84,102 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             shard_ident.rows
         );
     }
-    let s = match run_sweep(&plan, engine.as_mut(), &opts, plan_s) {
-        Err(crate::Error::Cancelled) => {
-            anyhow::bail!(
-                "interrupted: completed chunks are in {}; rerun with --resume to finish",
-                args.out.display()
-            )
-        }
-        other => other?,
-    };
-    if args.shard.is_some() {
-        crate::sweep::shard::record(&args.out, &shard_ident)?;
+    let est = estimate(&plan, engine.as_mut(), (shard.index, shard.count))?;
+    eprintln!("{est}");
+    if args.dry_run {
+        eprintln!(
+            "--dry-run: nothing integrated, nothing written; --out {}",
+            describe_out(&args.out)
+        );
+        return Ok(());
     }
+
+    // The writer's lock of --out, held until this command ends (released on errors and on
+    // SIGINT/SIGTERM/SIGHUP too).
+    let lock = DirLock::acquire(&args.out, "--out", args.break_lock)?;
+    if let Some(n) = &lock.note {
+        eprintln!("note: {n}");
+    }
+    let _ = ctrlc::set_handler(|| {
+        if CANCEL.swap(true, Ordering::SeqCst) {
+            // Second signal: stop now (the finished chunks are on disk).
+            crate::sweep::lock::release_all();
+            std::process::exit(130);
+        }
+        eprintln!("\nsignal received: stopping after dropping the chunk in flight (a second signal stops at once)");
+    });
+    // --force on a directory holding a run: build the new run beside it, swap when complete.
+    let staging = if args.force && output::read_manifest(&args.out)?.is_some() {
+        only_gearsweep_files(&args.out)?;
+        let st = sibling(&args.out, "new");
+        if st.exists() {
+            only_gearsweep_files(&st)?;
+            std::fs::remove_dir_all(&st).map_err(|e| crate::Error::io(&st, e))?;
+        }
+        eprintln!(
+            "--force: {} holds a run; building the new one in {} and swapping it in when complete",
+            args.out.display(),
+            st.display()
+        );
+        Some(st)
+    } else {
+        None
+    };
+    let work = staging.clone().unwrap_or_else(|| args.out.clone());
+    let abort_after_chunks = std::env::var("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS")
+        .ok()
+        .and_then(|v| v.parse().ok());
+    let opts = RunOptions {
+        out: work.clone(),
+        resume: args.resume,
+        shard: (shard.index, shard.count),
+        cancel: Some(&CANCEL),
+        progress: std::io::stderr().is_terminal(),
+        abort_after_chunks,
+        backend: engine
+            .describe()
+            .split_whitespace()
+            .next()
+            .unwrap_or("")
+            .to_string(),
+        backend_note: format!("{}; {note}", engine.describe()),
+    };
+    let result = run_sweep(&plan, engine.as_mut(), &opts, plan_s).and_then(|s| {
+        if args.shard.is_some() {
+            crate::sweep::shard::record(&work, &shard_ident)?;
+        }
+        Ok(s)
+    });
+    let mut s = match result {
+        Err(e) => {
+            if let Some(st) = &staging {
+                let _ = std::fs::remove_dir_all(st);
+            }
+            if matches!(e, crate::Error::Cancelled) {
+                let what = if staging.is_some() {
+                    format!(
+                        "{} is unchanged (the --force run was dropped)",
+                        args.out.display()
+                    )
+                } else {
+                    format!(
+                        "the finished chunks are in {}; it is resumable: `{}`",
+                        args.out.display(),
+                        resume_hint(&args, &plan)
+                    )
+                };
+                return Err(anyhow::Error::new(crate::Error::Cancelled)
+                    .context(format!("interrupted by a signal: {what}")));
+            }
+            return Err(e.into());
+        }
+        Ok(s) => s,
+    };
+    if let Some(st) = &staging {
+        swap_in(st, &args.out)?;
+        s.results = args.out.join("results.csv");
+    }
+    drop(lock);
     println!(
         "wrote {} ({} rows{}), run.json{}",
         s.results.display(),
@@ -129,4 +209,136 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("warning: {} of {} rows diverged (|x_d| > 1 m or NaN): their metrics are empty, converged = false", s.diverged, s.rows);
     }
     Ok(())
+}
+
+/// The command that resumes this run.
+fn resume_hint(args: &Args, plan: &Plan) -> String {
+    let mut c = format!(
+        "gearsweep sweep {} --out {} --resume",
+        shell_quote(&args.file.display().to_string()),
+        shell_quote(&args.out.display().to_string())
+    );
+    if let Some(sh) = args.shard {
+        match sh {
+            crate::sweep::shard::ShardArg::Auto => c.push_str(" --shard auto"),
+            crate::sweep::shard::ShardArg::Fixed { index, count } => {
+                c.push_str(&format!(" --shard {index}/{count}"))
+            }
+        }
+    }
+    for s in &plan.file.sets {
+        c.push_str(" --set ");
+        c.push_str(&shell_quote(s));
+    }
+    c
+}
+
+/// What `--out` holds, for `--dry-run`.
+fn describe_out(dir: &Path) -> String {
+    if !dir.exists() {
+        return format!("{} does not exist (it would be created)", dir.display());
+    }
+    match output::read_manifest(dir) {
+        Ok(Some(m)) => format!(
+            "{} holds a{} run of {} ({} of {} chunk(s) recorded)",
+            dir.display(),
+            if m.complete { " finished" } else { "n unfinished" },
+            m.file.display(),
+            m.done.len(),
+            m.chunks.len()
+        ),
+        Ok(None) => format!("{} exists and holds no run", dir.display()),
+        Err(e) => format!("{}: {e}", dir.display()),
+    }
+}
+
+/// `DIR`'s sibling `.NAME.gearsweep-TAG` (same filesystem, so renames are atomic).
+fn sibling(dir: &Path, tag: &str) -> PathBuf {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let parent = dir.parent().filter(|p| !p.as_os_str().is_empty());
+    let p = format!(".{name}.gearsweep-{tag}");
+    parent.map_or_else(|| PathBuf::from(&p), |d| d.join(&p))
+}
+
+/// Whether `name` (in a run directory, or in its `sub`directory) is a file gearsweep writes.
+fn is_ours(sub: Option<&str>, name: &str, is_dir: bool) -> bool {
+    let tmp = name.ends_with(".tmp") || name.contains(".tmp.");
+    match sub {
+        None if is_dir => matches!(name, "chunks" | "maps"),
+        None => {
+            tmp || matches!(
+                name,
+                "manifest.json"
+                    | "run.json"
+                    | "results.csv"
+                    | ".header.csv"
+                    | LOCK_FILE
+                    | crate::sweep::lock::BREAK_FILE
+            )
+        }
+        Some(_) if is_dir => false,
+        Some("chunks") => tmp || (name.starts_with("units-") && name.ends_with(".csv")),
+        Some(_) => tmp || [".png", ".svg", ".csv"].iter().any(|e| name.ends_with(e)),
+    }
+}
+
+/// Refuses (exit 2) unless every entry of `dir` is one of gearsweep's run files.
+fn only_gearsweep_files(dir: &Path) -> crate::Result<()> {
+    let mut foreign = Vec::new();
+    let list = |d: &Path| -> crate::Result<Vec<(String, bool)>> {
+        let mut v = Vec::new();
+        for e in std::fs::read_dir(d).map_err(|e| crate::Error::io(d, e))? {
+            let e = e.map_err(|e| crate::Error::io(d, e))?;
+            let is_dir = e.file_type().map(|t| t.is_dir()).unwrap_or(false);
+            v.push((e.file_name().to_string_lossy().into_owned(), is_dir));
+        }
+        Ok(v)
+    };
+    for (name, is_dir) in list(dir)? {
+        if !is_ours(None, &name, is_dir) {
+            foreign.push(name);
+        } else if is_dir {
+            for (n, d) in list(&dir.join(&name))? {
+                if !is_ours(Some(&name), &n, d) {
+                    foreign.push(format!("{name}/{n}"));
+                }
+            }
+        }
+    }
+    if foreign.is_empty() {
+        return Ok(());
+    }
+    foreign.sort();
+    Err(crate::Error::input(
+        "--force",
+        dir.display(),
+        format!(
+            "holds files that are not gearsweep's ({}): --force replaces only a run directory of gearsweep's own files; move them away, or choose another directory",
+            foreign.join(", ")
+        ),
+    ))
+}
+
+/// Replaces `dir` by the finished run in `staging`: two renames on one filesystem, then the
+/// old run (gearsweep's files only, checked before) is removed.
+fn swap_in(staging: &Path, dir: &Path) -> crate::Result<()> {
+    let old = sibling(dir, "old");
+    if old.exists() {
+        only_gearsweep_files(&old)?;
+        std::fs::remove_dir_all(&old).map_err(|e| crate::Error::io(&old, e))?;
+    }
+    std::fs::rename(dir, &old).map_err(|e| crate::Error::io(dir, e))?;
+    if let Err(e) = std::fs::rename(staging, dir) {
+        let _ = std::fs::rename(&old, dir);
+        return Err(crate::Error::Other(format!(
+            "--force: could not move the new run {} to {}: {e}; {} is unchanged",
+            staging.display(),
+            dir.display(),
+            dir.display()
+        )));
+    }
+    std::fs::remove_dir_all(&old).map_err(|e| crate::Error::io(&old, e))
 }

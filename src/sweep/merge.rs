@@ -530,6 +530,7 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
             shard: [0, 1],
             units: [0, plan.units()],
             chunks: vec![],
+            done: vec![],
             rows,
             complete: true,
         },
@@ -565,6 +566,7 @@ fn merged_run_json(
         .filter(Value::is_object)
         .unwrap_or_else(|| json!({}));
     let mut backends: Vec<String> = Vec::new();
+    let mut engines: Vec<Value> = Vec::new();
     let mut per = Vec::new();
     let (mut lane_steps, mut integrate, mut wall_max) = (0.0f64, 0.0f64, 0.0f64);
     let (mut chunks, mut reused, mut diverged) = (0.0f64, 0.0f64, 0.0f64);
@@ -575,8 +577,35 @@ fn merged_run_json(
             .and_then(Value::as_str)
             .unwrap_or("unknown")
             .to_string();
-        if !backends.contains(&backend) {
-            backends.push(backend.clone());
+        // Each engine that computed chunks of the shard (a resumed shard may list several).
+        let shard_engines: Vec<Value> = match get("engines").and_then(Value::as_array) {
+            Some(e) if !e.is_empty() => e.clone(),
+            _ => vec![json!({
+                "backend": backend,
+                "engine": get("engine").cloned().unwrap_or(Value::Null),
+                "chunks": get("chunks").cloned().unwrap_or(Value::Null),
+                "rows": s.manifest.rows,
+            })],
+        };
+        for e in &shard_engines {
+            let b = e
+                .get("backend")
+                .and_then(Value::as_str)
+                .unwrap_or("unknown")
+                .to_string();
+            if !backends.contains(&b) {
+                backends.push(b.clone());
+            }
+            let same = |x: &Value| x.get("backend") == e.get("backend") && x.get("engine") == e.get("engine");
+            match engines.iter_mut().find(|x| same(x)) {
+                Some(x) => {
+                    for k in ["chunks", "rows"] {
+                        let sum = num(x.get(k)) + num(e.get(k));
+                        x[k] = json!(sum as u64);
+                    }
+                }
+                None => engines.push(e.clone()),
+            }
         }
         lane_steps += num(get("lane_steps"));
         integrate += num(get("timings_s").and_then(|t| t.get("integrate")));
@@ -591,6 +620,7 @@ fn merged_run_json(
             "rows": s.manifest.rows,
             "backend": backend,
             "engine": get("engine").cloned().unwrap_or(Value::Null),
+            "engines": shard_engines,
             "lane_steps": get("lane_steps").cloned().unwrap_or(Value::Null),
             "chunks_reused": get("chunks_reused").cloned().unwrap_or(Value::Null),
             "timings_s": get("timings_s").cloned().unwrap_or(Value::Null),
@@ -616,9 +646,10 @@ fn merged_run_json(
             format!("mixed ({})", backends.join(", "))
         }),
     );
-    if backends.len() > 1 {
-        set("engine", json!("per shard: see merged_from"));
+    if engines.len() > 1 {
+        set("engine", json!("several engines: see engines, and merged_from per shard"));
     }
+    set("engines", Value::Array(engines));
     set("shard", json!([0, 1]));
     set("lanes", json!(rows));
     set("rows", json!(rows));

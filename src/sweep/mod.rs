@@ -3,8 +3,10 @@
 //! [`spec`] parses the sweep file, [`plan`] resolves it into a grid of lanes, distinct pair
 //! models and node tables, work units, shards and chunks; [`run`] integrates the chunks
 //! through any [`crate::integrators::Engine`] with on-disk progress and resume; [`output`]
-//! owns the results table, the manifest, `run.json` and the hand-off to the map drawer.
+//! owns the results table, the manifest, `run.json` and the hand-off to the map drawer;
+//! [`lock`] is the writer's lock of an output directory.
 
+pub mod lock;
 pub mod merge;
 pub mod output;
 pub mod plan;

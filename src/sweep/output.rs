@@ -168,6 +168,9 @@ pub struct Manifest {
     pub units: [usize; 2],
     /// Chunk files (in `chunks/`), in order.
     pub chunks: Vec<String>,
+    /// The chunks finished so far: units, point ids, rows, SHA-256 and engine (resume checks them).
+    #[serde(default)]
+    pub done: Vec<super::run::ChunkRecord>,
     /// Expected rows in results.csv.
     pub rows: usize,
     /// True once results.csv is complete.

@@ -58,6 +58,8 @@ pub struct RunSummary {
     pub chunks_run: usize,
     /// Chunks found on disk and reused.
     pub chunks_reused: usize,
+    /// Chunk files found on disk but not used (no record, wrong SHA-256 or rows): why, each.
+    pub rejected: Vec<String>,
     /// Lane-steps integrated by this process.
     pub lane_steps: u64,
     /// Seconds integrating (this process).
@@ -79,6 +81,8 @@ struct RunJson<'a> {
     sweep: SweepJson<'a>,
     backend: &'a str,
     engine: &'a str,
+    /// Every engine that computed chunks of these results (a resume may use another).
+    engines: Vec<EngineJson>,
     shard: [usize; 2],
     lanes: usize,
     points: usize,
@@ -89,9 +93,19 @@ struct RunJson<'a> {
     lane_steps: u64,
     chunks: usize,
     chunks_reused: usize,
+    /// Chunk files found on disk but not used, and why.
+    chunks_rejected: &'a [String],
     timings_s: Timings,
     lane_steps_per_s: f64,
     pairs: Vec<PairJson>,
+}
+
+#[derive(Debug, serde::Serialize)]
+struct EngineJson {
+    backend: String,
+    engine: String,
+    chunks: usize,
+    rows: usize,
 }
 
 #[derive(Debug, serde::Serialize)]
@@ -148,19 +162,13 @@ pub fn run_sweep(
         units: [range.start, range.end],
         chunks: names.clone(),
         rows: range.len() * plan.rows_per_unit(),
+        done: vec![],
         complete: false,
     };
-    match output::read_manifest(dir)? {
+    let old = output::read_manifest(dir)?;
+    match &old {
         Some(old) if !opts.resume => {
-            return Err(Error::input(
-                "--out",
-                dir.display(),
-                format!(
-                    "already holds a sweep ({}, {}); pass --resume to finish it, or choose another directory",
-                    old.file.display(),
-                    if old.complete { "complete" } else { "incomplete" }
-                ),
-            ))
+            return Err(Error::input("--out", dir.display(), occupied(dir, old, &manifest)));
         }
         Some(old) => {
             if old.plan_sha256 == manifest.plan_sha256 && old.shard == manifest.shard && old.complete && dir.join("results.csv").exists() {
@@ -170,7 +178,7 @@ pub fn run_sweep(
                 if rows != old.rows {
                     return Err(Error::Other(format!(
                         "{}: {rows} rows, but the finished run wrote {}: the file was changed; \
-                         rerun the sweep into a new directory",
+                         rerun it with --force (or into a new directory)",
                         results.display(),
                         old.rows
                     )));
@@ -181,6 +189,7 @@ pub fn run_sweep(
                     rows: old.rows,
                     chunks_run: 0,
                     chunks_reused: old.chunks.len(),
+                    rejected: vec![],
                     lane_steps: 0,
                     integrate_s: 0.0,
                     total_s: t0.elapsed().as_secs_f64() + plan_s,
@@ -192,11 +201,12 @@ pub fn run_sweep(
                     "--resume",
                     dir.display(),
                     format!(
-                        "holds a different sweep (plan {} shard {}/{}; this file gives plan {} shard {k}/{n}): the file, --set values, pair files or gearsweep version changed",
+                        "holds a different sweep (plan {} shard {}/{}; this file gives plan {} shard {k}/{n}): the file, --set values, pair files or gearsweep version changed. To finish the run it holds: `{}`; to replace it: the same command without --resume, with --force",
                         &old.plan_sha256[..12.min(old.plan_sha256.len())],
                         old.shard[0],
                         old.shard[1],
-                        &manifest.plan_sha256[..12]
+                        &manifest.plan_sha256[..12],
+                        resume_command(dir, old)
                     ),
                 ));
             }
@@ -212,24 +222,60 @@ pub fn run_sweep(
     }
     let chunk_dir = dir.join(CHUNK_DIR);
     std::fs::create_dir_all(&chunk_dir).map_err(|e| Error::io(&chunk_dir, e))?;
-    output::write_manifest(dir, &manifest)?;
 
-    // Which chunks are already on disk (atomic writes: present means complete).
+    // Which chunks are already on disk, and whether each is the one the manifest recorded
+    // (units, rows and SHA-256): anything else is recomputed, and said so.
+    let recorded: &[ChunkRecord] = old.as_ref().map_or(&[], |m| m.done.as_slice());
+    let mut done: Vec<ChunkRecord> = Vec::new();
+    let mut rejected: Vec<String> = Vec::new();
     let mut todo = Vec::new();
-    let mut reused = 0usize;
     for (c, name) in chunks.iter().zip(&names) {
+        let path = chunk_dir.join(name);
         let expect = c.len() * plan.rows_per_unit();
-        match chunk_rows(&chunk_dir.join(name), &header)? {
-            Some(r) if r == expect => reused += 1,
-            Some(r) => {
-                return Err(Error::Other(format!(
-                    "{}: {r} rows, expected {expect}; delete it and --resume",
-                    chunk_dir.join(name).display()
-                )))
+        let bytes = match std::fs::read(&path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                todo.push(c.clone());
+                continue;
             }
-            None => todo.push(c.clone()),
+            Err(e) => return Err(Error::io(&path, e)),
+        };
+        let sha = sha256_hex(&bytes);
+        let want = ChunkRecord::expected(plan, c, name);
+        let why = match recorded.iter().find(|r| r.file == *name) {
+            None => Some("manifest.json has no record of it (written by a run killed before it recorded the chunk, or not by this run)".to_string()),
+            Some(r) if r.units != want.units || r.points != want.points || r.rows != expect => Some(format!(
+                "manifest.json records units {}..{} ({} rows), this sweep expects units {}..{} ({expect} rows)",
+                r.units[0], r.units[1], r.rows, want.units[0], want.units[1]
+            )),
+            Some(r) if r.sha256 != sha => Some(format!(
+                "its SHA-256 {} is not the {} recorded when it was written (the file was changed or replaced)",
+                &sha[..12],
+                &r.sha256[..12.min(r.sha256.len())]
+            )),
+            Some(r) => match chunk_rows(&path, &header) {
+                Ok(Some(rows)) if rows == expect => {
+                    done.push(r.clone());
+                    None
+                }
+                Ok(rows) => Some(format!("{} rows, expected {expect}", rows.unwrap_or(0))),
+                Err(e) => Some(e.to_string()),
+            },
+        };
+        if let Some(why) = why {
+            let msg = format!("chunk {}: {why}: not used, recomputed", path.display());
+            eprintln!("warning: {msg}");
+            rejected.push(msg);
+            let _ = std::fs::remove_file(&path);
+            todo.push(c.clone());
         }
     }
+    let reused = done.len();
+    let mut manifest = Manifest {
+        done: done.clone(),
+        ..manifest
+    };
+    output::write_manifest(dir, &manifest)?;
     let todo_work: u64 = todo
         .iter()
         .flat_map(|c| c.clone())
@@ -245,7 +291,15 @@ pub fn run_sweep(
     let mut lane_steps = 0u64;
     let mut chunks_run = 0usize;
     let ti = Instant::now();
+    let engine_name = engine.describe();
     for c in &todo {
+        if opts
+            .cancel
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst))
+        {
+            bar.abandon();
+            return Err(Error::Cancelled);
+        }
         let rows = match run_chunk(plan, c.clone(), engine, &mut tables, &ctl) {
             Ok(r) => r,
             Err(e) => {
@@ -253,7 +307,19 @@ pub fn run_sweep(
                 return Err(e);
             }
         };
-        crate::io::write_atomic(&chunk_dir.join(chunk_name(c)), &csv_bytes(&header, &rows)?)?;
+        let name = chunk_name(c);
+        let bytes = csv_bytes(&header, &rows)?;
+        crate::io::write_atomic(&chunk_dir.join(&name), &bytes)?;
+        // Recorded after the file is in place: a kill in between leaves a chunk without a
+        // record, which the next resume recomputes.
+        manifest.done.push(ChunkRecord {
+            sha256: sha256_hex(&bytes),
+            backend: opts.backend.clone(),
+            engine: engine_name.clone(),
+            ..ChunkRecord::expected(plan, c, &name)
+        });
+        manifest.done.sort_by_key(|r| r.units[0]);
+        output::write_manifest(dir, &manifest)?;
         lane_steps += c.clone().map(|u| plan.unit_work(u)).sum::<u64>();
         chunks_run += 1;
         if opts.abort_after_chunks.is_some_and(|a| chunks_run >= a) && chunks_run < todo.len() {
@@ -291,6 +357,17 @@ pub fn run_sweep(
     };
     let maps_s = tm.elapsed().as_secs_f64();
     let total_s = t0.elapsed().as_secs_f64() + plan_s;
+    let engines = engines_used(&manifest.done);
+    let (backend, engine_note) = if engines.len() <= 1 {
+        (opts.backend.clone(), opts.backend_note.clone())
+    } else {
+        let mut b: Vec<&str> = engines.iter().map(|e| e.backend.as_str()).collect();
+        b.dedup();
+        (
+            format!("mixed ({})", b.join(", ")),
+            format!("{} engines: see engines (chunks per engine)", engines.len()),
+        )
+    };
     let rj = RunJson {
         gearsweep_version: env!("CARGO_PKG_VERSION"),
         file: &plan.file.path,
@@ -308,8 +385,9 @@ pub fn run_sweep(
                 .map(|m| serde_json::json!({ "x": m.x, "y": m.y, "metric": m.metric, "where": m.filters, "name": m.name }))
                 .collect(),
         },
-        backend: &opts.backend,
-        engine: &opts.backend_note,
+        backend: &backend,
+        engine: &engine_note,
+        engines,
         shard: [k, n],
         lanes: rows,
         points: plan.points,
@@ -320,6 +398,7 @@ pub fn run_sweep(
         lane_steps,
         chunks: chunks.len(),
         chunks_reused: reused,
+        chunks_rejected: &rejected,
         timings_s: Timings {
             plan: plan_s,
             integrate: integrate_s,
@@ -352,11 +431,128 @@ pub fn run_sweep(
         diverged,
         chunks_run,
         chunks_reused: reused,
+        rejected,
         lane_steps,
         integrate_s,
         total_s,
         maps,
     })
+}
+
+/// One finished chunk, as `manifest.json` records it.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ChunkRecord {
+    /// File name in `chunks/`.
+    pub file: String,
+    /// Work units `[start, end)`.
+    pub units: [usize; 2],
+    /// Point ids `[first, last + 1)` (with continuation a unit is a line of points).
+    pub points: [usize; 2],
+    /// Result rows.
+    pub rows: usize,
+    /// SHA-256 of the file's bytes.
+    pub sha256: String,
+    /// Backend that computed it (`cpu`, `gpu`).
+    pub backend: String,
+    /// The engine, in words (precision, adapter).
+    pub engine: String,
+}
+
+impl ChunkRecord {
+    /// The record of chunk `units` with what the plan says (no hash, no engine).
+    fn expected(plan: &Plan, units: &Range<usize>, name: &str) -> Self {
+        let (a, b) = if units.is_empty() {
+            (0, 0)
+        } else {
+            let last = plan.unit(units.end - 1);
+            let first = plan.unit(units.start).first_point;
+            let end = last.first_point + last.points;
+            (first.min(end), end.max(first))
+        };
+        ChunkRecord {
+            file: name.to_string(),
+            units: [units.start, units.end],
+            points: [a, b],
+            rows: units.len() * plan.rows_per_unit(),
+            sha256: String::new(),
+            backend: String::new(),
+            engine: String::new(),
+        }
+    }
+}
+
+/// Lower-case hex SHA-256 of `bytes`.
+fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The distinct engines of `done`, in order of first use, with their chunk and row counts.
+fn engines_used(done: &[ChunkRecord]) -> Vec<EngineJson> {
+    let mut v: Vec<EngineJson> = Vec::new();
+    for r in done {
+        match v
+            .iter_mut()
+            .find(|e| e.engine == r.engine && e.backend == r.backend)
+        {
+            Some(e) => {
+                e.chunks += 1;
+                e.rows += r.rows;
+            }
+            None => v.push(EngineJson {
+                backend: r.backend.clone(),
+                engine: r.engine.clone(),
+                chunks: 1,
+                rows: r.rows,
+            }),
+        }
+    }
+    v
+}
+
+/// The command that resumes the run recorded in `old` into `dir`.
+pub fn resume_command(dir: &Path, old: &Manifest) -> String {
+    use super::lock::shell_quote;
+    let mut c = format!(
+        "gearsweep sweep {} --out {} --resume",
+        shell_quote(&old.file.display().to_string()),
+        shell_quote(&dir.display().to_string())
+    );
+    if old.shard[1] > 1 {
+        c.push_str(&format!(" --shard {}/{}", old.shard[0], old.shard[1]));
+    }
+    for s in &old.sets {
+        c.push_str(" --set ");
+        c.push_str(&shell_quote(s));
+    }
+    c
+}
+
+/// Why `dir`, which holds the run `old`, is refused to a new run (no --resume) of `new`.
+fn occupied(dir: &Path, old: &Manifest, new: &Manifest) -> String {
+    let same = old.plan_sha256 == new.plan_sha256 && old.shard == new.shard;
+    let on_disk = old.done.len();
+    match (same, old.complete) {
+        (true, true) => format!(
+            "already holds this sweep, complete ({} rows in results.csv): nothing is left to do; pass --force to run it again from scratch, or choose another directory",
+            old.rows
+        ),
+        (true, false) => format!(
+            "holds an unfinished run of this sweep ({on_disk} of {} chunk(s) recorded): pass --resume to finish it, --force to start it again, or choose another directory",
+            old.chunks.len()
+        ),
+        (false, complete) => format!(
+            "already holds {} sweep of {}{}{}: pass --force to replace it with this one, or choose another directory{}",
+            if complete { "a finished" } else { "an unfinished" },
+            old.file.display(),
+            if old.sets.is_empty() { String::new() } else { format!(" with --set {}", old.sets.join(" --set ")) },
+            if old.shard[1] > 1 { format!(" (shard {}/{})", old.shard[0], old.shard[1]) } else { String::new() },
+            if complete { String::new() } else { format!(" (to finish that one: `{}`)", resume_command(dir, old)) }
+        ),
+    }
 }
 
 fn pair_json(plan: &Plan) -> Vec<PairJson> {
@@ -503,4 +699,161 @@ pub fn run_chunk(
         }
     }
     Ok(rows.into_iter().flatten().collect())
+}
+
+/// What a run will cost, printed before it integrates (and by `--dry-run`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Estimate {
+    /// Grid points of the shard.
+    pub points: usize,
+    /// Result rows (lanes) of the shard.
+    pub rows: usize,
+    /// Chunks of the shard.
+    pub chunks: usize,
+    /// RK4 steps per lane.
+    pub steps_per_lane: u64,
+    /// Lane-steps of the shard.
+    pub lane_steps: u64,
+    /// Lanes and steps per lane of the calibration run.
+    pub calibration: [u64; 2],
+    /// Seconds the calibration run took.
+    pub calibration_s: f64,
+    /// Measured lane-steps per second.
+    pub lane_steps_per_s: f64,
+    /// Estimated seconds integrating.
+    pub integrate_s: f64,
+    /// Estimated bytes of results.csv (chunks/ holds as much again while the run lasts).
+    pub results_bytes: u64,
+}
+
+impl std::fmt::Display for Estimate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "plan: {} point(s), {} row(s) in {} chunk(s), {} × {} steps = {:.3e} lane-steps; \
+             estimated {} integrating at {:.2e} lane-steps/s (calibrated on {} lanes × {} steps in {:.1} ms); \
+             results.csv ≈ {} (chunks/ as much again while it runs)",
+            self.points,
+            self.rows,
+            self.chunks,
+            self.rows,
+            self.steps_per_lane,
+            self.lane_steps as f64,
+            human_s(self.integrate_s),
+            self.lane_steps_per_s,
+            self.calibration[0],
+            self.calibration[1],
+            self.calibration_s * 1e3,
+            human_bytes(self.results_bytes)
+        )
+    }
+}
+
+fn human_s(s: f64) -> String {
+    if s < 0.01 {
+        "< 0.01 s".into()
+    } else if s < 90.0 {
+        format!("{s:.2} s")
+    } else if s < 5400.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+fn human_bytes(b: u64) -> String {
+    let b = b as f64;
+    if b < 1e3 {
+        format!("{b} B")
+    } else if b < 1e6 {
+        format!("{:.1} kB", b / 1e3)
+    } else if b < 1e9 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.2} GB", b / 1e9)
+    }
+}
+
+/// Estimates shard `(k, n)` of `plan` on `engine`: a short calibration run (at most 1 024 lanes
+/// spread over the shard, at most four mesh cycles) gives the engine's throughput and the bytes
+/// of a result row. It writes nothing and leaves no state behind.
+pub fn estimate(plan: &Plan, engine: &mut dyn Engine, shard: (usize, usize)) -> Result<Estimate> {
+    let range = plan.shard(shard.0, shard.1)?;
+    let chunks = plan.chunks(range.clone()).len();
+    let rows = range.len() * plan.rows_per_unit();
+    let steps_per_lane = plan.schedule.total_steps();
+    let lane_steps: u64 = range.clone().map(|u| plan.unit_work(u)).sum();
+    let (points, first) = if range.is_empty() {
+        (0, 0)
+    } else {
+        let a = plan.unit(range.start).first_point;
+        let last = plan.unit(range.end - 1);
+        let b = last.first_point + last.points;
+        let (lo, hi) = (a.min(b), a.max(b));
+        (hi - lo, lo)
+    };
+    let mut est = Estimate {
+        points,
+        rows,
+        chunks,
+        steps_per_lane,
+        lane_steps,
+        calibration: [0, 0],
+        calibration_s: 0.0,
+        lane_steps_per_s: 0.0,
+        integrate_s: 0.0,
+        results_bytes: 0,
+    };
+    let header = columns(plan);
+    let header_bytes = csv_bytes(&header, &[])?.len() as u64;
+    if points == 0 {
+        est.results_bytes = header_bytes;
+        return Ok(est);
+    }
+    let schedule = if plan.schedule.transient_mesh_cycles + plan.schedule.record_mesh_cycles > 4 {
+        crate::model::Schedule {
+            transient_mesh_cycles: 2,
+            record_mesh_cycles: 2,
+            ..plan.schedule
+        }
+    } else {
+        plan.schedule
+    };
+    let lanes_n = points.min(1024);
+    let picks: Vec<usize> = (0..lanes_n).map(|i| first + i * points / lanes_n).collect();
+    let lanes: Vec<_> = picks.iter().map(|&p| plan.lane(p)).collect();
+    let ctl = Control::default();
+    // Warm-up (thread pool, GPU pipeline and buffers), then the timed run.
+    let warm = Batch {
+        schedule: crate::model::Schedule {
+            transient_mesh_cycles: 0,
+            record_mesh_cycles: 1,
+            ..plan.schedule
+        },
+        tables: plan.tables.clone(),
+        lanes: lanes[..1].to_vec(),
+    };
+    engine.run(&warm, &ctl)?;
+    let batch = Batch {
+        schedule,
+        tables: warm.tables,
+        lanes,
+    };
+    let t = Instant::now();
+    let states = engine.run(&batch, &ctl)?;
+    let dt = t.elapsed().as_secs_f64().max(1e-6);
+    let rate = batch.lane_steps() as f64 / dt;
+    let direction = (plan.continuation == Continuation::Both).then_some(super::plan::Direction::Up);
+    let sample: Vec<Vec<String>> = picks
+        .iter()
+        .zip(batch.lanes.iter().zip(&states))
+        .map(|(&p, (l, s))| output::row(plan, p, direction, l, s))
+        .collect();
+    let bytes = csv_bytes(&header, &sample)?.len() as u64 - header_bytes;
+    est.calibration = [batch.lanes.len() as u64, schedule.total_steps()];
+    est.calibration_s = dt;
+    est.lane_steps_per_s = rate;
+    est.integrate_s = lane_steps as f64 / rate;
+    est.results_bytes = header_bytes + (bytes as f64 / sample.len() as f64 * rows as f64) as u64;
+    Ok(est)
 }
