@@ -27,18 +27,15 @@ fn outputs(cli: &Cli) -> Vec<PathBuf> {
     }
 }
 
-/// Whether `path` is an output of the command, inside one, or a directory above one.
+/// Whether `path` is an output of the command, inside one, or the directory an output file
+/// is written in.
 fn is_output(path: &Path, outputs: &[PathBuf]) -> bool {
     let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let p = abs(path);
-    outputs.iter().map(|o| abs(o)).any(|o| {
-        // Temporary siblings of an output file (`.name.PID.tmp`) count as the output.
-        let sibling_tmp = o.parent() == p.parent()
-            && o.file_name().zip(p.file_name()).is_some_and(|(a, b)| {
-                b.to_string_lossy().contains(a.to_string_lossy().as_ref())
-            });
-        p.starts_with(&o) || o.starts_with(&p) || sibling_tmp
-    })
+    outputs
+        .iter()
+        .map(|o| abs(o))
+        .any(|o| p.starts_with(&o) || o.parent() == Some(p.as_path()) || o.parent() == p.parent() && p.file_name().is_some_and(|n| n.to_string_lossy().contains(".tmp")))
 }
 
 fn main() -> ExitCode {

@@ -362,6 +362,7 @@ pub fn run_sweep(
         (opts.backend.clone(), opts.backend_note.clone())
     } else {
         let mut b: Vec<&str> = engines.iter().map(|e| e.backend.as_str()).collect();
+        b.sort_unstable();
         b.dedup();
         (
             format!("mixed ({})", b.join(", ")),
@@ -819,7 +820,7 @@ pub fn estimate(plan: &Plan, engine: &mut dyn Engine, shard: (usize, usize)) -> 
     } else {
         plan.schedule
     };
-    let lanes_n = points.min(1024);
+    let lanes_n = points.min(plan.chunk_lanes.max(1)).min(1024);
     let picks: Vec<usize> = (0..lanes_n).map(|i| first + i * points / lanes_n).collect();
     let lanes: Vec<_> = picks.iter().map(|&p| plan.lane(p)).collect();
     let ctl = Control::default();
