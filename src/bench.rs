@@ -35,7 +35,9 @@ pub fn check_args(lanes: usize, steps: u32, repeat: usize) -> crate::Result<()> 
         return Err(Error::input(
             "--lanes",
             lanes,
-            format!("must be between 1 and {MAX_LANES} (2^22; each lane holds about 320 bytes in f64)"),
+            format!(
+                "must be between 1 and {MAX_LANES} (2^22; each lane holds about 320 bytes in f64)"
+            ),
         ));
     }
     if steps < m || steps > MAX_STEPS || steps % m != 0 {

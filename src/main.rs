@@ -32,10 +32,13 @@ fn outputs(cli: &Cli) -> Vec<PathBuf> {
 fn is_output(path: &Path, outputs: &[PathBuf]) -> bool {
     let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let p = abs(path);
-    outputs
-        .iter()
-        .map(|o| abs(o))
-        .any(|o| p.starts_with(&o) || o.parent() == Some(p.as_path()) || o.parent() == p.parent() && p.file_name().is_some_and(|n| n.to_string_lossy().contains(".tmp")))
+    outputs.iter().map(|o| abs(o)).any(|o| {
+        p.starts_with(&o)
+            || o.parent() == Some(p.as_path())
+            || o.parent() == p.parent()
+                && p.file_name()
+                    .is_some_and(|n| n.to_string_lossy().contains(".tmp"))
+    })
 }
 
 fn main() -> ExitCode {
@@ -43,7 +46,8 @@ fn main() -> ExitCode {
     // no session (no XDG_RUNTIME_DIR, as on a headless node) libwayland prints "error:
     // XDG_RUNTIME_DIR is invalid or not set", which is no error of gearsweep's. gearsweep ranks
     // the adapters itself, so the layer is turned off there (set before any thread starts).
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none()
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none()
+        && std::env::var_os("NODEVICE_SELECT").is_none()
     {
         std::env::set_var("NODEVICE_SELECT", "1");
     }

@@ -186,8 +186,8 @@ fn bad_input_exits_2_and_writes_nothing() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--samples"));
     assert!(!csv.exists());
-    // Missing file: a runtime (I/O) error, not an input error.
+    // Missing file: an input error (exit 2), like every other bad input.
     let o = run(&["stiffness", dir.path().join("nope.toml").to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }

@@ -110,7 +110,10 @@ fn spawn_sweep(file: &Path, out: &Path, extra: &[&str]) -> Child {
 fn wait_for(what: &str, mut f: impl FnMut() -> bool) {
     let t = Instant::now();
     while !f() {
-        assert!(t.elapsed() < Duration::from_secs(120), "timed out waiting for {what}");
+        assert!(
+            t.elapsed() < Duration::from_secs(120),
+            "timed out waiting for {what}"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -162,7 +165,10 @@ fn a_second_writer_is_refused_naming_the_holder_and_stale_locks_are_handled() {
     code(&b, 2);
     let e = stderr(&b);
     assert!(e.contains(&format!("pid {}", a.id())), "{e}");
-    assert!(e.contains(&format!("host {}", host())) && e.contains("UTC"), "{e}");
+    assert!(
+        e.contains(&format!("host {}", host())) && e.contains("UTC"),
+        "{e}"
+    );
     // --resume is refused alike while the holder lives.
     let b = sweep(&small(), &out, &["--backend", "cpu", "--resume"]);
     code(&b, 2);
@@ -175,10 +181,22 @@ fn a_second_writer_is_refused_naming_the_holder_and_stale_locks_are_handled() {
     a.wait().unwrap();
     // Killed: the lock stays; same host and pid gone, so the resume takes it over and says so.
     assert!(out.join("gearsweep.lock").exists());
-    let r = sweep(&small(), &out, &[&SLOW[..4], &["--backend", "cpu", "--resume"]].concat());
+    let r = sweep(
+        &small(),
+        &out,
+        &[&SLOW[..4], &["--backend", "cpu", "--resume"]].concat(),
+    );
     ok(&r);
-    assert!(stderr(&r).contains("took over the stale lock"), "{}", text(&r));
-    assert!(stderr(&r).contains(&format!("pid {}", a.id())), "{}", text(&r));
+    assert!(
+        stderr(&r).contains("took over the stale lock"),
+        "{}",
+        text(&r)
+    );
+    assert!(
+        stderr(&r).contains(&format!("pid {}", a.id())),
+        "{}",
+        text(&r)
+    );
     assert!(!out.join("gearsweep.lock").exists(), "released on exit");
 
     // A lock of this host whose pid is gone.
@@ -186,7 +204,11 @@ fn a_second_writer_is_refused_naming_the_holder_and_stale_locks_are_handled() {
     write_lock(&o2, dead_pid(), &host());
     let r = sweep(&small(), &o2, &["--backend", "cpu"]);
     ok(&r);
-    assert!(stderr(&r).contains("took over the stale lock"), "{}", text(&r));
+    assert!(
+        stderr(&r).contains("took over the stale lock"),
+        "{}",
+        text(&r)
+    );
 
     // A lock of another host cannot be checked: refused with the way out, which works.
     let o3 = d.path().join("remote");
@@ -198,11 +220,18 @@ fn a_second_writer_is_refused_naming_the_holder_and_stale_locks_are_handled() {
     for r in &refused {
         code(r, 2);
         let e = stderr(r);
-        assert!(e.contains("node-elsewhere-17") && e.contains("--break-lock"), "{e}");
+        assert!(
+            e.contains("node-elsewhere-17") && e.contains("--break-lock"),
+            "{e}"
+        );
     }
     let r = sweep(&small(), &o3, &["--backend", "cpu", "--break-lock"]);
     ok(&r);
-    assert!(stderr(&r).contains("--break-lock: removed the lock"), "{}", text(&r));
+    assert!(
+        stderr(&r).contains("--break-lock: removed the lock"),
+        "{}",
+        text(&r)
+    );
     assert!(!o3.join("gearsweep.lock").exists());
 
     // Released on error too, and a refused run into a new directory leaves nothing.
@@ -256,7 +285,9 @@ fn a_chunk_copied_over_another_is_recomputed_on_resume() {
     let e = stderr(&r);
     for f in [&c[1], &c[2]] {
         assert!(
-            e.lines().any(|l| l.contains(f.as_str()) && l.contains("SHA-256") && l.contains("recomputed")),
+            e.lines().any(|l| l.contains(f.as_str())
+                && l.contains("SHA-256")
+                && l.contains("recomputed")),
             "no report line for {f}: {e}"
         );
     }
@@ -307,7 +338,10 @@ fn a_resume_on_another_engine_records_every_engine() {
     assert_eq!(engines[1]["backend"], "cpu");
     assert_eq!(engines[1]["chunks"], 3);
     assert_eq!(engines[1]["rows"], 12);
-    assert!(engines[1]["engine"].as_str().unwrap().starts_with("cpu (f64"));
+    assert!(engines[1]["engine"]
+        .as_str()
+        .unwrap()
+        .starts_with("cpu (f64"));
     // A single-engine run lists its one engine.
     let one = d.path().join("one");
     ok(&sweep(&small(), &one, &["--backend", "cpu"]));
@@ -345,9 +379,17 @@ fn map_refuses_to_overwrite_its_input_or_a_run_file() {
     for dest in [results.clone(), out.join("maps/../results.csv")] {
         let o = map(&dest);
         code(&o, 2);
-        assert!(stderr(&o).contains("is the input results.csv"), "{}", text(&o));
+        assert!(
+            stderr(&o).contains("is the input results.csv"),
+            "{}",
+            text(&o)
+        );
     }
-    for dest in [out.join("new.csv"), out.join("chunks/x.csv"), out.join("run.png")] {
+    for dest in [
+        out.join("new.csv"),
+        out.join("chunks/x.csv"),
+        out.join("run.png"),
+    ] {
         let o = map(&dest);
         code(&o, 2);
         assert!(stderr(&o).contains("outside its maps/"), "{}", text(&o));
@@ -374,12 +416,29 @@ fn bench_refuses_out_of_range_arguments_without_panicking() {
         let o = run(&[&["bench", "--backend", "cpu"][..], args].concat());
         code(&o, 2);
         let e = stderr(&o);
-        assert!(e.contains(&format!("`{field}`")) && e.contains("must be"), "{args:?}: {e}");
+        assert!(
+            e.contains(&format!("`{field}`")) && e.contains("must be"),
+            "{args:?}: {e}"
+        );
         assert!(!e.contains("panicked") && !e.contains("backtrace"), "{e}");
     }
-    let o = run(&["bench", "--backend", "cpu", "--lanes", "8", "--steps", "250", "--repeat", "1"]);
+    let o = run(&[
+        "bench",
+        "--backend",
+        "cpu",
+        "--lanes",
+        "8",
+        "--steps",
+        "250",
+        "--repeat",
+        "1",
+    ]);
     ok(&o);
-    assert!(String::from_utf8_lossy(&o.stdout).contains("lanes: 8  steps/lane: 250  runs: 1"), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("lanes: 8  steps/lane: 250  runs: 1"),
+        "{}",
+        text(&o)
+    );
 }
 
 // ---------------------------------------------------------------- 10: exit codes
@@ -404,7 +463,11 @@ fn missing_or_unreadable_inputs_exit_2_and_output_failures_exit_1() {
     let f = d.path().join("refs.toml");
     let src = std::fs::read_to_string(small()).unwrap();
     let body = src.split("[stiffness]").nth(1).unwrap();
-    std::fs::write(&f, format!("pair = \"no/such/pair.toml\"\n[stiffness]{body}")).unwrap();
+    std::fs::write(
+        &f,
+        format!("pair = \"no/such/pair.toml\"\n[stiffness]{body}"),
+    )
+    .unwrap();
     let o = sweep(&f, &out, &["--backend", "cpu"]);
     code(&o, 2);
     // A directory where a file is expected.
@@ -448,18 +511,28 @@ fn sigterm_and_sighup_leave_a_resumable_directory() {
         let o = a.wait_with_output().unwrap();
         code(&o, 130);
         let e = stderr(&o);
-        assert!(e.contains("interrupted by a signal") && e.contains("resumable"), "{e}");
+        assert!(
+            e.contains("interrupted by a signal") && e.contains("resumable"),
+            "{e}"
+        );
         assert!(e.contains("--resume"), "{e}");
         assert!(!e.contains("error:"), "{e}");
         assert!(!cut.join("gearsweep.lock").exists(), "lock released");
         assert!(!cut.join("results.csv").exists());
         // Every chunk on disk is recorded in the manifest.
         let m = json(&cut.join("manifest.json"));
-        assert_eq!(m["done"].as_array().unwrap().len(), names(&cut.join("chunks")).len());
+        assert_eq!(
+            m["done"].as_array().unwrap().len(),
+            names(&cut.join("chunks")).len()
+        );
     }
     let r = sweep(&small(), &cut, &[&SLOW[..], &["--resume"]].concat());
     ok(&r);
-    assert!(stderr(&r).lines().all(|l| !l.starts_with("warning: chunk")), "{}", text(&r));
+    assert!(
+        stderr(&r).lines().all(|l| !l.starts_with("warning: chunk")),
+        "{}",
+        text(&r)
+    );
     same_file(&whole.join("results.csv"), &cut.join("results.csv"));
 }
 
@@ -482,15 +555,27 @@ fn force_replaces_a_run_of_gearsweeps_files_and_a_changed_plan_gets_the_resume_c
     ok(&o);
     assert_eq!(std::fs::read(out.join("results.csv")).unwrap(), first);
     assert_eq!(names(d.path()), ["main"]);
-    assert_eq!(names(&out), ["manifest.json", "maps", "results.csv", "run.json"]);
+    assert_eq!(
+        names(&out),
+        ["manifest.json", "maps", "results.csv", "run.json"]
+    );
     // --force onto another sweep's run (another --set).
     let o = sweep(
         &small(),
         &out,
-        &["--backend", "cpu", "--force", "--set", "excitation.ste_amplitude_um=1.0"],
+        &[
+            "--backend",
+            "cpu",
+            "--force",
+            "--set",
+            "excitation.ste_amplitude_um=1.0",
+        ],
     );
     ok(&o);
-    assert_eq!(json(&out.join("manifest.json"))["sets"][0], "excitation.ste_amplitude_um=1.0");
+    assert_eq!(
+        json(&out.join("manifest.json"))["sets"][0],
+        "excitation.ste_amplitude_um=1.0"
+    );
     assert_ne!(std::fs::read(out.join("results.csv")).unwrap(), first);
     // A file that is not gearsweep's: --force refuses and touches nothing.
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
@@ -498,8 +583,14 @@ fn force_replaces_a_run_of_gearsweeps_files_and_a_changed_plan_gets_the_resume_c
     let o = sweep(&small(), &out, &["--backend", "cpu", "--force"]);
     code(&o, 2);
     let e = stderr(&o);
-    assert!(e.contains("notes.txt") && e.contains("maps/sketch.odg"), "{e}");
-    assert_eq!(std::fs::read_to_string(out.join("notes.txt")).unwrap(), "mine");
+    assert!(
+        e.contains("notes.txt") && e.contains("maps/sketch.odg"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
     assert!(out.join("results.csv").exists());
     assert_eq!(names(d.path()), ["main"]);
     // --force with --resume is a usage error.
@@ -527,11 +618,18 @@ fn force_replaces_a_run_of_gearsweeps_files_and_a_changed_plan_gets_the_resume_c
     // ... and it works, as printed.
     let o = Command::new("sh")
         .arg("-c")
-        .arg(format!("{} --backend cpu", resume.replacen("gearsweep", BIN, 1)))
+        .arg(format!(
+            "{} --backend cpu",
+            resume.replacen("gearsweep", BIN, 1)
+        ))
         .output()
         .unwrap();
     ok(&o);
-    assert!(String::from_utf8_lossy(&o.stdout).contains("30 rows, 2 chunk(s) reused"), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("30 rows, 2 chunk(s) reused"),
+        "{}",
+        text(&o)
+    );
 }
 
 // ---------------------------------------------------------------- 13: --backend auto
@@ -561,7 +659,10 @@ fn auto_prefers_the_cpu_engine_over_cpu_type_adapters_and_says_why() {
     assert!(!e.contains("error:"), "{e}");
     let rj = json(&d.path().join("auto/run.json"));
     if only_cpu_type {
-        assert!(e.contains("engine cpu (auto: the only GPU adapter is CPU-type"), "{e}");
+        assert!(
+            e.contains("engine cpu (auto: the only GPU adapter is CPU-type"),
+            "{e}"
+        );
         assert_eq!(rj["backend"], "cpu");
         // --backend gpu still runs the shader on it.
         let o = Command::new(BIN)
@@ -588,7 +689,10 @@ fn auto_prefers_the_cpu_engine_over_cpu_type_adapters_and_says_why() {
 
 /// "results.csv ≈ 4.2 kB" in bytes.
 fn estimated_bytes(e: &str) -> f64 {
-    let s = e.split("results.csv ≈ ").nth(1).expect("an output size estimate");
+    let s = e
+        .split("results.csv ≈ ")
+        .nth(1)
+        .expect("an output size estimate");
     let mut w = s.split_whitespace();
     let x: f64 = w.next().unwrap().parse().unwrap();
     x * match w.next().unwrap() {
@@ -608,11 +712,19 @@ fn the_plan_is_printed_before_integrating_and_dry_run_writes_nothing() {
     ok(&o);
     let e = stderr(&o);
     assert!(
-        e.contains("plan: 20 point(s), 20 row(s) in 5 chunk(s), 20 × 7680 steps = 1.536e5 lane-steps"),
+        e.contains(
+            "plan: 20 point(s), 20 row(s) in 5 chunk(s), 20 × 7680 steps = 1.536e5 lane-steps"
+        ),
         "{e}"
     );
-    assert!(e.contains("estimated ") && e.contains("lane-steps/s (calibrated on 4 lanes"), "{e}");
-    assert!(e.contains("--dry-run: nothing integrated, nothing written"), "{e}");
+    assert!(
+        e.contains("estimated ") && e.contains("lane-steps/s (calibrated on 4 lanes"),
+        "{e}"
+    );
+    assert!(
+        e.contains("--dry-run: nothing integrated, nothing written"),
+        "{e}"
+    );
     assert!(!out.exists(), "--dry-run wrote {}", out.display());
     assert!(names(d.path()).is_empty());
     // A real run prints the same plan first, and the size estimate is close.
@@ -623,7 +735,10 @@ fn the_plan_is_printed_before_integrating_and_dry_run_writes_nothing() {
     assert!(!e[..plan_at].contains("wrote"));
     let real = std::fs::metadata(out.join("results.csv")).unwrap().len() as f64;
     let est = estimated_bytes(&e);
-    assert!((est / real - 1.0).abs() < 0.25, "estimated {est} B, wrote {real} B");
+    assert!(
+        (est / real - 1.0).abs() < 0.25,
+        "estimated {est} B, wrote {real} B"
+    );
     // --dry-run on an existing run says what it holds and leaves it as it is.
     let before = names(&out);
     let o = sweep(&small(), &out, &["--backend", "cpu", "--dry-run"]);

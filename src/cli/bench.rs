@@ -68,7 +68,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             crate::integrators::backend::AutoChoice::Gpu(..) => match gpu() {
                 Ok(e) => e,
                 Err(e) => {
-                    eprintln!("auto: the GPU engine did not start ({e}); benchmarking the CPU engine");
+                    eprintln!(
+                        "auto: the GPU engine did not start ({e}); benchmarking the CPU engine"
+                    );
                     cpu()
                 }
             },

@@ -82,7 +82,10 @@ fn check_out(results: &Path, out: &Path) -> crate::Result<()> {
         if dir.join(crate::sweep::output::MANIFEST).is_file() {
             let inside = target.strip_prefix(dir).unwrap_or(&target);
             let in_maps = inside.components().count() >= 2
-                && inside.components().next().is_some_and(|c| c.as_os_str() == "maps");
+                && inside
+                    .components()
+                    .next()
+                    .is_some_and(|c| c.as_os_str() == "maps");
             if !in_maps {
                 return Err(crate::Error::input(
                     "--out",

@@ -242,7 +242,11 @@ fn describe_out(dir: &Path) -> String {
         Ok(Some(m)) => format!(
             "{} holds a{} run of {} ({} of {} chunk(s) recorded)",
             dir.display(),
-            if m.complete { " finished" } else { "n unfinished" },
+            if m.complete {
+                " finished"
+            } else {
+                "n unfinished"
+            },
             m.file.display(),
             m.done.len(),
             m.chunks.len()

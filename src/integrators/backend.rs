@@ -65,12 +65,13 @@ pub fn open_engine(backend: Backend, adapter: Option<&str>) -> Result<(Box<dyn E
             (Box::new(e) as Box<dyn Engine>, format!("{d} (requested)"))
         }),
         Backend::Auto => match auto_choice(adapter) {
-            AutoChoice::Cpu(why) => Ok((
-                Box::new(CpuEngine::default()),
-                format!("cpu (auto: {why})"),
-            )),
+            AutoChoice::Cpu(why) => {
+                Ok((Box::new(CpuEngine::default()), format!("cpu (auto: {why})")))
+            }
             AutoChoice::Gpu(a, why) => {
-                match GpuContext::on_adapter(a).and_then(|c| GpuEngine::new(c, GpuOptions::default())) {
+                match GpuContext::on_adapter(a)
+                    .and_then(|c| GpuEngine::new(c, GpuOptions::default()))
+                {
                     Ok(e) => {
                         let d = e.describe();
                         Ok((Box::new(e), format!("{d} (auto: {why})")))

@@ -191,7 +191,10 @@ impl DirLock {
         Err(Error::input(
             flag,
             dir.display(),
-            format!("could not take the lock {}: other processes keep taking it", path.display()),
+            format!(
+                "could not take the lock {}: other processes keep taking it",
+                path.display()
+            ),
         ))
     }
 
@@ -358,8 +361,7 @@ pub fn command_line() -> String {
 /// `s` quoted for a POSIX shell when it holds anything but `[A-Za-z0-9_./=:,+@%-]`.
 pub fn shell_quote(s: &str) -> String {
     let plain = !s.is_empty()
-        && s
-            .chars()
+        && s.chars()
             .all(|c| c.is_ascii_alphanumeric() || "_./=:,+@%-".contains(c));
     if plain {
         s.to_string()
@@ -414,7 +416,9 @@ mod tests {
         let dir = d.path().join("out");
         let a = DirLock::acquire(&dir, "--out", false).unwrap();
         // The same process's own lock counts as alive: refused.
-        let e = DirLock::acquire(&dir, "--out", false).unwrap_err().to_string();
+        let e = DirLock::acquire(&dir, "--out", false)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("is being written by pid"), "{e}");
         drop(a);
         assert!(!dir.exists(), "created directory removed again when empty");

@@ -596,7 +596,9 @@ fn merged_run_json(
             if !backends.contains(&b) {
                 backends.push(b.clone());
             }
-            let same = |x: &Value| x.get("backend") == e.get("backend") && x.get("engine") == e.get("engine");
+            let same = |x: &Value| {
+                x.get("backend") == e.get("backend") && x.get("engine") == e.get("engine")
+            };
             match engines.iter_mut().find(|x| same(x)) {
                 Some(x) => {
                     for k in ["chunks", "rows"] {
@@ -647,7 +649,10 @@ fn merged_run_json(
         }),
     );
     if engines.len() > 1 {
-        set("engine", json!("several engines: see engines, and merged_from per shard"));
+        set(
+            "engine",
+            json!("several engines: see engines, and merged_from per shard"),
+        );
     }
     set("engines", Value::Array(engines));
     set("shard", json!([0, 1]));

@@ -168,10 +168,18 @@ pub fn run_sweep(
     let old = output::read_manifest(dir)?;
     match &old {
         Some(old) if !opts.resume => {
-            return Err(Error::input("--out", dir.display(), occupied(dir, old, &manifest)));
+            return Err(Error::input(
+                "--out",
+                dir.display(),
+                occupied(dir, old, &manifest),
+            ));
         }
         Some(old) => {
-            if old.plan_sha256 == manifest.plan_sha256 && old.shard == manifest.shard && old.complete && dir.join("results.csv").exists() {
+            if old.plan_sha256 == manifest.plan_sha256
+                && old.shard == manifest.shard
+                && old.complete
+                && dir.join("results.csv").exists()
+            {
                 // Nothing left to do: the run finished (chunk files are gone once results.csv is complete).
                 let results = dir.join("results.csv");
                 let (rows, diverged) = count_rows(&results)?;
