@@ -332,3 +332,158 @@ fn paper_table_1() {
         "GP2 must be stiffer than GP1 as in the paper"
     );
 }
+
+/// The band of k_m / (ISO 6336-1 c_γα·b) the model keeps at the default bore (h_f = 2), from the
+/// smallest wheel to a rack (docs/model.md, "Validity domain").
+const ISO_BAND_DEFAULT_BORE: (f64, f64) = (0.95, 1.30);
+/// The same over every accepted bore (d_f/7 … 0.8·d_f): ISO's solid-disc c' has no bore term,
+/// Sainsot's foundation includes the blank's twist from a rigidly held bore.
+const ISO_BAND_ANY_BORE: (f64, f64) = (0.45, 1.40);
+
+/// Pinion 18, x = 0, GP1's module and face width; `bore_ratio` = d_i/d_f for both gears.
+fn domain_pair(z2: u32, x2: f64, bore_ratio: Option<f64>) -> PairSpec {
+    let mut s = spec([18, z2], 3.0, [0.0, x2], 12.0);
+    if let Some(q) = bore_ratio {
+        let g = PairGeometry::new(&s).unwrap();
+        s.bore_diameter_mm = Some(g.root_radius_m.map(|r| 2e3 * r * q));
+    }
+    s
+}
+
+fn domain_err(s: &PairSpec) -> String {
+    let mat = MaterialSpec::default();
+    match PairGeometry::new(s) {
+        Err(e) => e.to_string(),
+        Ok(g) => analytical_table(&g, &mat, 64).unwrap_err().to_string(),
+    }
+}
+
+/// k_m and ISO c_γα·b [N/µm].
+fn km_and_iso(s: &PairSpec) -> (f64, f64) {
+    let mat = MaterialSpec::default();
+    let g = PairGeometry::new(s).unwrap();
+    let k = analytical_table(&g, &mat, 1024).unwrap().mean() * 1e-6;
+    (k, iso6336_method_b(&g, &mat).mesh_stiffness_n_per_um)
+}
+
+/// Issue 10 item 2: k_m from z2 = 17 to a rack and over the accepted bores, against ISO 6336-1
+/// c_γα·b; monotone in z2 towards the rack limit (z2 = 100 000) and in the bore. Before the fix
+/// z2 = 500/1000/2000 gave +24 %/+83 %/−96 % (Sainsot's fit evaluated at θ_f far below its range).
+#[test]
+fn validity_domain_from_z17_to_a_rack_and_over_the_bores() {
+    use gearsweep::stiffness::fillet::{SAINSOT_H_F_MAX, SAINSOT_H_F_MIN};
+    let z2s = [17u32, 20, 30, 50, 100, 200, 500, 1000, 2000, 5000];
+    const RACK: u32 = 100_000;
+    // d_i/d_f from the smallest accepted bore to the rim limit (just inside both ends).
+    let ratios = [
+        1.0 / SAINSOT_H_F_MAX * (1.0 + 1e-9),
+        0.2,
+        0.3,
+        0.5,
+        0.7,
+        1.0 / SAINSOT_H_F_MIN * (1.0 - 1e-9),
+    ];
+    let default = 3; // 0.5·d_f, the default bore
+    println!(
+        "{:>7} {:>5} {:>11} {:>8} {:>10} {:>11} {:>7}   (bores: d_i/d_f on both gears; wheel's in mm)",
+        "z2", "x2", "wheel_bore", "d_i/d_f", "k_m[N/um]", "ISO_cga*b", "ratio"
+    );
+    // z2 = 17 at x = 0 is undercut (the geometry refuses it, naming the field): the smallest
+    // allowed wheel at x = 0 is 18, and 17 runs with the smallest shift that avoids undercut.
+    let e = domain_err(&domain_pair(17, 0.0, None));
+    assert!(
+        e.contains("pair.profile_shift[1]") && e.contains("undercut"),
+        "{e}"
+    );
+    let mut km = vec![vec![0.0; ratios.len()]; z2s.len() + 1];
+    for (i, z2) in z2s.iter().copied().chain([RACK]).enumerate() {
+        let x2 = if z2 == 17 { 0.01 } else { 0.0 };
+        for (j, q) in ratios.iter().enumerate() {
+            let s = domain_pair(z2, x2, Some(*q));
+            let (k, iso) = km_and_iso(&s);
+            let r = k / iso;
+            println!(
+                "{z2:>7} {x2:>5} {:>11.3} {q:>8.4} {k:>10.2} {iso:>11.2} {r:>7.4}",
+                s.bore_diameter_mm.unwrap()[1]
+            );
+            km[i][j] = k;
+            let band = if j == default {
+                ISO_BAND_DEFAULT_BORE
+            } else {
+                ISO_BAND_ANY_BORE
+            };
+            assert!(
+                r >= band.0 && r <= band.1,
+                "z2 {z2}, d_i/d_f {q}: k_m {k:.2} vs ISO {iso:.2} (ratio {r:.4}) outside {band:?}"
+            );
+            if j == default {
+                // The default bore is what `bore_diameter_mm` absent gives, bit for bit.
+                let (k0, _) = km_and_iso(&domain_pair(z2, x2, None));
+                assert!(rel(k0, k) < 1e-12, "{k0} vs {k}");
+            }
+        }
+        // Larger bores (a thinner body between the rigid bore and the root) are stiffer.
+        assert!(
+            km[i].windows(2).all(|w| w[1] > w[0]),
+            "z2 {z2}: k_m not increasing with the bore: {:?}",
+            km[i]
+        );
+    }
+    // Monotone approach to the rack limit, for every bore.
+    let rack = &km[z2s.len()];
+    for j in 0..ratios.len() {
+        let col: Vec<f64> = km.iter().map(|r| r[j]).collect();
+        assert!(
+            col.windows(2).all(|w| w[1] >= w[0]),
+            "d_i/d_f {}: k_m not monotone in z2: {col:?}",
+            ratios[j]
+        );
+        let gaps: Vec<f64> = col[..z2s.len()].iter().map(|k| rack[j] - k).collect();
+        assert!(gaps.windows(2).all(|w| w[1] <= w[0]), "{gaps:?}");
+        // Within 0.2 % of the rack at z2 = 5000 (the gap falls as ≈ 1/z2).
+        assert!(gaps[z2s.len() - 1] < 2e-3 * rack[j], "{gaps:?}");
+    }
+    // No bore (0) and bores just outside the accepted range are refused, naming the field.
+    for z2 in z2s.iter().copied().chain([RACK]) {
+        let x2 = if z2 == 17 { 0.01 } else { 0.0 };
+        let e = domain_err(&domain_pair(z2, x2, Some(0.0)));
+        assert!(e.contains("pair.bore_diameter_mm[0]"), "{e}");
+        let e = domain_err(&domain_pair(z2, x2, Some(1.0 / SAINSOT_H_F_MAX * 0.99)));
+        assert!(
+            e.contains("pair.bore_diameter_mm[0]") && e.contains("h_f = r_f/r_int <= 7"),
+            "{e}"
+        );
+        let e = domain_err(&domain_pair(z2, x2, Some(1.0 / SAINSOT_H_F_MIN * 1.01)));
+        assert!(
+            e.contains("pair.bore_diameter_mm[0]") && e.contains("1.25 <= h_f"),
+            "{e}"
+        );
+    }
+}
+
+/// The issue's reproductions: two 100 000-tooth gears and a 1 mm bore.
+#[test]
+fn huge_gears_work_and_out_of_fit_bores_are_refused() {
+    let mat = MaterialSpec::default();
+    let g = PairGeometry::new(&spec([100_000, 100_000], 3.0, [0.0, 0.0], 12.0)).unwrap();
+    let k = analytical_table(&g, &mat, 256).unwrap().mean() * 1e-6;
+    let iso = iso6336_method_b(&g, &mat).mesh_stiffness_n_per_um;
+    println!("z = 100000/100000: k_m {k:.2} N/um, ISO c_ga*b {iso:.2} N/um");
+    assert!(
+        k / iso > ISO_BAND_DEFAULT_BORE.0 && k / iso < ISO_BAND_DEFAULT_BORE.1,
+        "{k} vs {iso}"
+    );
+    let mut s = gp1();
+    s.bore_diameter_mm = Some([1.0, 1.0]);
+    let e = domain_err(&s);
+    assert!(
+        e.contains("`pair.bore_diameter_mm[0]` = 1:") && e.contains("h_f = r_f/r_int <= 7"),
+        "{e}"
+    );
+    s.bore_diameter_mm = Some([25.65, 70.0]);
+    let e = domain_err(&s);
+    assert!(
+        e.contains("`pair.bore_diameter_mm[1]` = 70:") && e.contains("1.25 <= h_f"),
+        "{e}"
+    );
+}

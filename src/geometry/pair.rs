@@ -38,8 +38,8 @@ pub const MIN_TIP_THICKNESS_COEFF: f64 = 0.2;
 
 /// Default bore diameter as a fraction of the root diameter, used when `bore_diameter_mm` is
 /// absent: d_i = 0.5·d_f, i.e. h_f = r_f/r_int = 2 in the Sainsot et al. (2004) fillet-foundation
-/// formula (a moderate shaft for a solid gear; the fit's validity range in h_f is not confirmed in
-/// our sources). The same bore is taken out of the solid-blank inertia.
+/// formula (a moderate shaft for a solid gear; the stiffness model accepts 1.25 ≤ h_f ≤ 7, see
+/// [`crate::stiffness::fillet`]). The same bore is taken out of the solid-blank inertia.
 pub const DEFAULT_BORE_TO_ROOT_RATIO: f64 = 0.5;
 
 /// Points on the line of action, measured from T1 (the pinion's base tangency point) \[m\].
@@ -371,7 +371,19 @@ impl PairGeometry {
             Some(d) => {
                 for i in 0..2 {
                     let f = format!("pair.bore_diameter_mm[{i}]");
-                    require_positive(&f, d[i])?;
+                    if !(d[i].is_finite() && d[i] > 0.0) {
+                        return Err(Error::input(
+                            f,
+                            d[i],
+                            format!(
+                                "must be a finite number > 0 (the stiffness model holds the gear at \
+                                 its bore; for a solid gear give the shaft seat, at least d_f/{} = \
+                                 {:.3} mm)",
+                                crate::stiffness::fillet::SAINSOT_H_F_MAX,
+                                2e3 * rf[i] / crate::stiffness::fillet::SAINSOT_H_F_MAX
+                            ),
+                        ));
+                    }
                     if d[i] * 0.5e-3 >= rf[i] {
                         return Err(Error::input(
                             f,

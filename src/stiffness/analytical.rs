@@ -30,6 +30,11 @@
 //! [`PEM_QUADRATURE_POINTS`] points per panel (see [`super::quadrature`]; tested for convergence
 //! and against an independent adaptive-Simpson integration).
 //!
+//! **Large z.** As z → ∞ the involute straightens and these integrals converge to the rack
+//! tooth's (k_m at z2 = 5000 is within 0.2 % of z2 = 100 000). There is no harmful cancellation:
+//! the differences formed are O(m/r_b) and lose at most ~1e-10 relative at z = 100 000. The
+//! fillet-foundation fit is what broke there; see the validity domain in [`super::fillet`].
+//!
 //! # Pair and mesh
 //! `1/k_pair = 1/k_h + Σ_{pinion, wheel} (1/k_b + 1/k_s + 1/k_a + 1/k_f)` with the
 //! fillet-foundation term of [`super::fillet`] and the Hertz term of [`super::hertz`]; the pairs in
@@ -44,7 +49,7 @@
 //! fillet formula is a fit published with E and is kept as published unless
 //! [`AnalyticalOptions::plane_strain_fillet`] is set.
 
-use super::fillet::{root_half_angle, FilletFoundation};
+use super::fillet::{check_bore, root_half_angle, FilletFoundation};
 use super::hertz::hertz_compliance;
 use super::quadrature::{GaussLegendre, PEM_QUADRATURE_POINTS};
 use super::table::{MeshStiffnessTable, MAX_PAIRS};
@@ -285,6 +290,14 @@ impl AnalyticalModel {
         let n = opts.quadrature_points;
         if n == 0 {
             return Err(Error::input("quadrature_points", n, "must be >= 1"));
+        }
+        // The fillet-foundation fit's range in h_f = r_f/r_int (the default bore, h_f = 2, is in it).
+        for gear in 0..2 {
+            let bore_mm = match geom.spec.bore_diameter_mm {
+                Some(d) => d[gear],
+                None => 2e3 * geom.bore_radius_m[gear],
+            };
+            check_bore(gear, geom.root_radius_m[gear], bore_mm)?;
         }
         Ok(Self {
             teeth: [

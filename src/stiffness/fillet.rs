@@ -22,6 +22,33 @@
 //!   crosses it (as GEARpie and `toothmesh1.m`; ROSS drops the h·tan α1 term, and
 //!   `stiffness_solver.py` measures from the root chord).
 //! - Plane-stress Young's modulus E, as in Sainsot's paper and the codes built on it.
+//!
+//! # Validity domain (a documented choice; the paper's fitted range is not in our sources)
+//! The X* are a polynomial fit in h_f and 1/θ_f; outside the geometries it was fitted to, the
+//! 1/θ_f² and h_f² terms take over. Read physically, a smaller θ_f (more teeth) or a larger h_f
+//! (a smaller bore) means a deeper body under the tooth, which can only add compliance or leave
+//! it unchanged. The fit obeys that only on part of the plane:
+//! - **θ_f (large z).** L*, the tooth-rotation term, peaks at θ_f = −2A/(C h_f + D) =
+//!   0.025…0.035 rad for h_f = 1.4…7 and falls below it; P* and Q* peak at θ_f ≈ 0.019 and fall
+//!   to negative values by θ_f ≈ 0.006 (z ≈ 500), i.e. a negative foundation compliance: k_m
+//!   was +24 % at z = 500 for h_f = 2, +83 % at 1000 and −96 % at 2000. The coefficients are
+//!   therefore evaluated at max(θ_f, [`SAINSOT_THETA_F_MIN`] = 0.035), the smallest θ_f above
+//!   which no coefficient turns (z ≈ 86 for the standard rack). S_f and u_f keep the real
+//!   geometry. A larger wheel then has the foundation of an 86-tooth wheel of the same h_f (the
+//!   body deeper than about 10 root widths below the tooth acts as rigid), and k_m tends to the
+//!   rack limit as the involute straightens, monotonically.
+//! - **h_f (the bore).** P* grows as B·h_f² (B = 0.1855): this is the twist of the blank between
+//!   the rigidly held bore and the root circle (a disc in torsion gives ≈ 0.18 (h_f² − 1) in these
+//!   units), so smaller bores are softer. That growth is physical, but beyond h_f ≈ 8 Q* turns
+//!   and the hub's twist is a shaft compliance rather than the mesh's, so h_f is limited to
+//!   [`SAINSOT_H_F_MAX`] = 7 (bore ≥ d_f/7). At the other end, the fit keeps a foundation
+//!   compliance (P* ≈ 1.5) when the rim vanishes (h_f → 1), which no clamped rim has: h_f ≥
+//!   [`SAINSOT_H_F_MIN`] = 1.25 (bore ≤ 0.8·d_f). Bores outside are refused by
+//!   [`check_bore`], naming the field, the value and the accepted range.
+//! - **θ_f > 0.18 (z < 17, profile-shifted pinions)** is evaluated as fitted: every coefficient
+//!   is smooth and monotone there, and the paper's pinions (θ_f = 0.167) sit at that edge.
+
+use crate::error::{Error, Result};
 
 /// Sainsot's fit coefficients \[A, B, C, D, E, F\] for L*, M*, P*, Q* (the same values appear
 /// in every published implementation).
@@ -33,6 +60,17 @@ pub const SAINSOT_COEFFS: [[f64; 6]; 4] = [
         -6.2042e-5, 9.0889e-3, -4.0964e-4, 7.8297e-3, -0.1472, 0.6904,
     ],
 ];
+
+/// Smallest θ_f \[rad\] at which the coefficients are evaluated: smaller root half angles
+/// (z ≳ 86 for the standard rack) are evaluated at this value (see "Validity domain" above).
+pub const SAINSOT_THETA_F_MIN: f64 = 0.035;
+
+/// Largest h_f = r_f/r_int accepted (the smallest bore is d_f/7; see "Validity domain" above).
+pub const SAINSOT_H_F_MAX: f64 = 7.0;
+
+/// Smallest h_f = r_f/r_int accepted (the largest bore is 0.8·d_f, a rim of 0.1·d_f; see
+/// "Validity domain" above).
+pub const SAINSOT_H_F_MIN: f64 = 1.25;
 
 /// Evaluates \[L*, M*, P*, Q*\] at h_f = r_f/r_int and θ_f \[rad\].
 pub fn sainsot_coefficients(h_f: f64, theta_f: f64) -> [f64; 4] {
@@ -66,12 +104,13 @@ pub struct FilletFoundation {
 
 impl FilletFoundation {
     /// Sets up the foundation of a gear with root radius `r_f`, base radius `r_b`, bore
-    /// radius `r_int` \[m\] and root half angle `theta_f` \[rad\].
+    /// radius `r_int` \[m\] and root half angle `theta_f` \[rad\]. The coefficients are
+    /// evaluated at max(θ_f, [`SAINSOT_THETA_F_MIN`]); h_f is used as given (see [`check_bore`]).
     pub fn new(r_f: f64, r_b: f64, r_int: f64, theta_f: f64) -> Self {
         Self {
             root_radius_m: r_f,
             base_radius_m: r_b,
-            coeffs: sainsot_coefficients(r_f / r_int, theta_f),
+            coeffs: sainsot_coefficients(r_f / r_int, theta_f.max(SAINSOT_THETA_F_MIN)),
             root_arc_m: 2.0 * r_f * theta_f,
         }
     }
@@ -84,6 +123,34 @@ impl FilletFoundation {
         let t = alpha1.tan();
         c * c / (e * b) * (l * u * u + m * u + p * (1.0 + q * t * t))
     }
+}
+
+/// Checks that gear `gear`'s bore lies in the fillet-foundation fit's range
+/// [`SAINSOT_H_F_MIN`] ≤ h_f = r_f/r_int ≤ [`SAINSOT_H_F_MAX`] (root radius `r_f` \[m\],
+/// bore diameter `bore_mm` \[mm\] as the input gives it).
+pub fn check_bore(gear: usize, r_f: f64, bore_mm: f64) -> Result<()> {
+    let h_f = r_f / (0.5e-3 * bore_mm);
+    if (SAINSOT_H_F_MIN..=SAINSOT_H_F_MAX).contains(&h_f) {
+        return Ok(());
+    }
+    let d_f = 2e3 * r_f;
+    let (lo, hi) = (d_f / SAINSOT_H_F_MAX, d_f / SAINSOT_H_F_MIN);
+    Err(Error::input(
+        format!("pair.bore_diameter_mm[{gear}]"),
+        bore_mm,
+        format!(
+            "the fillet-foundation model (Sainsot et al. 2004) covers {SAINSOT_H_F_MIN} <= \
+             h_f = r_f/r_int <= {SAINSOT_H_F_MAX}, i.e. a bore between d_f/{SAINSOT_H_F_MAX} = \
+             {lo:.3} mm and d_f/{SAINSOT_H_F_MIN} = {hi:.3} mm for this root diameter \
+             d_f = {d_f:.3} mm (here h_f = {h_f:.3}); {}",
+            if h_f > SAINSOT_H_F_MAX {
+                "a smaller bore puts the twist of the hub, a shaft compliance, into the mesh \
+                 stiffness"
+            } else {
+                "a thinner rim needs a rim model the stiffness model does not have"
+            }
+        ),
+    ))
 }
 
 #[cfg(test)]
@@ -113,5 +180,41 @@ mod tests {
             + 6.8045;
         assert!((c[0] - l).abs() < 1e-12);
         assert!(c.iter().all(|v| *v > 0.0));
+    }
+
+    #[test]
+    fn small_root_half_angles_use_the_edge_of_the_fit() {
+        let at_min = FilletFoundation::new(1.0, 0.94, 0.5, SAINSOT_THETA_F_MIN).coeffs;
+        for t in [0.03, 0.01, 1e-3, 3e-5] {
+            let f = FilletFoundation::new(1.0, 0.94, 0.5, t);
+            assert_eq!(f.coeffs, at_min, "θ_f = {t}");
+            assert_eq!(f.root_arc_m, 2.0 * t, "S_f keeps the real θ_f");
+        }
+        // Above the edge the fit is used as published (the paper's pairs: θ_f ≥ 0.0396).
+        let t = 0.0396;
+        assert_eq!(
+            FilletFoundation::new(1.0, 0.94, 0.5, t).coeffs,
+            sainsot_coefficients(2.0, t)
+        );
+    }
+
+    #[test]
+    fn bores_outside_the_fit_are_refused_by_name() {
+        assert!(check_bore(0, 0.02565, 25.65).is_ok());
+        assert!(check_bore(1, 0.02565, 51.3 / 7.0 * 1.000001).is_ok());
+        let e = check_bore(0, 0.02565, 1.0).unwrap_err().to_string();
+        assert!(
+            e.contains("`pair.bore_diameter_mm[0]` = 1:")
+                && e.contains("<= 7")
+                && e.contains("7.329 mm"),
+            "{e}"
+        );
+        let e = check_bore(1, 0.02565, 45.0).unwrap_err().to_string();
+        assert!(
+            e.contains("`pair.bore_diameter_mm[1]` = 45:")
+                && e.contains("1.25 <= h_f")
+                && e.contains("41.040 mm"),
+            "{e}"
+        );
     }
 }
