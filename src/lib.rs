@@ -2,11 +2,12 @@
 //! (Atanasiu's model), integrated by RK4 on the CPU (f64 reference) or on a GPU (WGSL, f32)
 //! over whole design spaces.
 //!
-//! Layers: [`geometry`] → [`stiffness`] → [`model`] → `integrators` → `sweep` → `export` → CLI.
+//! Layers: [`geometry`] → [`stiffness`] → [`model`] → [`integrators`] → [`sweep`] → [`export`];
+//! the command line lives in the binary (`src/main.rs`, `src/cli/`), which alone uses anyhow.
+//! See `docs/architecture.md`.
 #![warn(missing_docs)]
 
 pub mod bench;
-pub mod cli;
 pub mod error;
 pub mod export;
 pub mod geometry;

@@ -1,17 +1,19 @@
 //! The `gearsweep` binary: parses the command line and maps errors to exit codes.
 //!
 //! * 0: done.
-//! * 1: a runtime failure (an output that cannot be written, a GPU error, a diverged
-//!   `simulate`).
+//! * 1: a runtime failure (an output that cannot be written, a GPU error).
 //! * 2: bad input or usage: a value that breaks a rule (the message names the field, the value
 //!   and the rule), a file that cannot be parsed, an input file that is missing or unreadable,
 //!   a refused `--out` (locked by another writer, or holding another run).
 //! * 130: interrupted by SIGINT, SIGTERM or SIGHUP; a sweep's directory is left resumable.
 //!
-//! (3 is kept for "finished, but some points diverged".)
+//! * 3: finished, but some points diverged (`simulate`: the case; `sweep`: some rows): their
+//!   response metrics are empty (CSV) or null (JSON).
+
+mod cli;
 
 use clap::Parser;
-use gearsweep::cli::{Cli, Command};
+use cli::{Cli, Command};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -54,8 +56,9 @@ fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     let outs = outputs(&cli);
-    match gearsweep::cli::run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+    match cli::run(cli) {
+        Ok(cli::Outcome::Done) => ExitCode::SUCCESS,
+        Ok(cli::Outcome::Diverged { .. }) => ExitCode::from(3),
         Err(e) => {
             let lib = e.chain().find_map(|c| c.downcast_ref::<gearsweep::Error>());
             if matches!(lib, Some(gearsweep::Error::Cancelled)) {

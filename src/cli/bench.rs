@@ -1,11 +1,11 @@
 //! `gearsweep bench [--backend cpu|gpu|auto] [--lanes N] [--steps S] [--wg N]`: lane-RK4-steps
 //! per second on the standard workload.
 
-use crate::integrators::backend::Backend;
-use crate::integrators::cpu::{CpuEngine, Precision};
-use crate::integrators::gpu::context::GpuContext;
-use crate::integrators::gpu::{GpuEngine, GpuOptions};
-use crate::integrators::{Control, Engine};
+use gearsweep::integrators::backend::Backend;
+use gearsweep::integrators::cpu::{CpuEngine, Precision};
+use gearsweep::integrators::gpu::context::GpuContext;
+use gearsweep::integrators::gpu::{GpuEngine, GpuOptions};
+use gearsweep::integrators::{Control, Engine};
 use std::time::Instant;
 
 /// Arguments of `gearsweep bench`.
@@ -36,8 +36,8 @@ pub struct Args {
 
 /// Runs the benchmark and prints the median throughput.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    crate::bench::check_args(args.lanes, args.steps, args.repeat)?;
-    let batch = crate::bench::standard_workload(args.lanes, args.steps, None);
+    gearsweep::bench::check_args(args.lanes, args.steps, args.repeat)?;
+    let batch = gearsweep::bench::standard_workload(args.lanes, args.steps, None);
     let cpu = || -> Box<dyn Engine> {
         Box::new(CpuEngine {
             precision: if args.f32 {
@@ -47,7 +47,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             },
         })
     };
-    let gpu = || -> crate::Result<Box<dyn Engine>> {
+    let gpu = || -> gearsweep::Result<Box<dyn Engine>> {
         let opts = GpuOptions {
             workgroup_size: args.wg.unwrap_or(GpuOptions::default().workgroup_size),
             ..Default::default()
@@ -60,21 +60,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut engine: Box<dyn Engine> = match args.backend {
         Backend::Cpu => cpu(),
         Backend::Gpu => gpu()?,
-        Backend::Auto => match crate::integrators::backend::auto_choice(args.adapter.as_deref()) {
-            crate::integrators::backend::AutoChoice::Cpu(why) => {
-                eprintln!("auto: {why}; benchmarking the CPU engine");
-                cpu()
-            }
-            crate::integrators::backend::AutoChoice::Gpu(..) => match gpu() {
-                Ok(e) => e,
-                Err(e) => {
-                    eprintln!(
-                        "auto: the GPU engine did not start ({e}); benchmarking the CPU engine"
-                    );
+        Backend::Auto => {
+            match gearsweep::integrators::backend::auto_choice(args.adapter.as_deref()) {
+                gearsweep::integrators::backend::AutoChoice::Cpu(why) => {
+                    eprintln!("auto: {why}; benchmarking the CPU engine");
                     cpu()
                 }
-            },
-        },
+                gearsweep::integrators::backend::AutoChoice::Gpu(..) => match gpu() {
+                    Ok(e) => e,
+                    Err(e) => {
+                        eprintln!(
+                            "auto: the GPU engine did not start ({e}); benchmarking the CPU engine"
+                        );
+                        cpu()
+                    }
+                },
+            }
+        }
     };
     // One untimed warm-up run for the GPU (pipeline compilation, buffer allocation).
     if args.backend != Backend::Cpu && engine.describe().starts_with("gpu") {

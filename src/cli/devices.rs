@@ -1,9 +1,9 @@
 //! `gearsweep devices`: the GPU adapters wgpu can see, with backend, type, driver and the limits
 //! that decide batching (storage binding, buffer size, workgroups per dimension).
 
-use crate::integrators::gpu::context::{self, describe_info};
-use crate::integrators::gpu::kernel::DEFAULT_WORKGROUP_SIZE;
-use crate::integrators::gpu::runner::BatchLimits;
+use gearsweep::integrators::gpu::context::{self, describe_info};
+use gearsweep::integrators::gpu::kernel::DEFAULT_WORKGROUP_SIZE;
+use gearsweep::integrators::gpu::runner::BatchLimits;
 
 /// Arguments of `gearsweep devices`.
 #[derive(Debug, clap::Args)]

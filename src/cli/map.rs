@@ -1,6 +1,6 @@
 //! `gearsweep map DIR/results.csv --x COL --y COL --metric COL [--where COL=VALUE ...] --out FILE`
 
-use crate::export::maps::{self, MapSpec, ResultsTable};
+use gearsweep::export::maps::{self, MapSpec, ResultsTable};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `gearsweep map`.
@@ -32,7 +32,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .filters
         .iter()
         .map(|f| maps::parse_filter("--where", f))
-        .collect::<crate::Result<Vec<_>>>()?;
+        .collect::<gearsweep::Result<Vec<_>>>()?;
     let spec = MapSpec {
         x: args.x,
         y: args.y,
@@ -41,7 +41,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         name: None,
     };
     if !args.results.is_file() {
-        return Err(crate::Error::input(
+        return Err(gearsweep::Error::input(
             "RESULTS",
             args.results.display(),
             "no such file (expected a sweep's results.csv)",
@@ -57,7 +57,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// `--out` must be neither the input nor a file of a run directory (one holding
 /// `manifest.json`) other than one in its `maps/`.
-fn check_out(results: &Path, out: &Path) -> crate::Result<()> {
+fn check_out(results: &Path, out: &Path) -> gearsweep::Result<()> {
     let abs = |p: &Path| -> PathBuf {
         // The file may not exist yet: resolve its directory, keep its name.
         let a = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
@@ -72,14 +72,14 @@ fn check_out(results: &Path, out: &Path) -> crate::Result<()> {
         .zip(std::fs::canonicalize(results).ok())
         .is_some_and(|(a, b)| a == b);
     if same_file || input == target {
-        return Err(crate::Error::input(
+        return Err(gearsweep::Error::input(
             "--out",
             out.display(),
             "is the input results.csv: the map would overwrite its own data; write it elsewhere (e.g. DIR/maps/NAME.png)",
         ));
     }
     for dir in target.ancestors().skip(1) {
-        if dir.join(crate::sweep::output::MANIFEST).is_file() {
+        if dir.join(gearsweep::sweep::output::MANIFEST).is_file() {
             let inside = target.strip_prefix(dir).unwrap_or(&target);
             let in_maps = inside.components().count() >= 2
                 && inside
@@ -87,7 +87,7 @@ fn check_out(results: &Path, out: &Path) -> crate::Result<()> {
                     .next()
                     .is_some_and(|c| c.as_os_str() == "maps");
             if !in_maps {
-                return Err(crate::Error::input(
+                return Err(gearsweep::Error::input(
                     "--out",
                     out.display(),
                     format!(

@@ -1,6 +1,6 @@
 //! `gearsweep merge DIR... --out DIR [--file SWEEP.toml]`
 
-use crate::sweep::merge::{merge, MergeOptions};
+use gearsweep::sweep::merge::{merge, MergeOptions};
 use std::path::PathBuf;
 
 /// Arguments of `gearsweep merge`.
@@ -24,7 +24,7 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     // A merge refused for its inputs writes nothing: the lock's directory goes again if the
     // lock created it.
-    let lock = crate::sweep::lock::DirLock::acquire(&args.out, "--out", args.break_lock)?;
+    let lock = gearsweep::sweep::lock::DirLock::acquire(&args.out, "--out", args.break_lock)?;
     if let Some(n) = &lock.note {
         eprintln!("note: {n}");
     }

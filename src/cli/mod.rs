@@ -39,15 +39,31 @@ pub enum Command {
     Merge(merge::Args),
 }
 
+/// How a command that ran to its end finished.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Everything done (exit 0).
+    Done,
+    /// Finished, but `rows` of `of` integrated points diverged: their response metrics are
+    /// empty (CSV) or null (JSON) (exit 3).
+    Diverged {
+        /// Diverged rows.
+        rows: usize,
+        /// All rows.
+        of: usize,
+    },
+}
+
 /// Runs the parsed command line.
-pub fn run(cli: Cli) -> anyhow::Result<()> {
+pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
+    let done = |r: anyhow::Result<()>| r.map(|()| Outcome::Done);
     match cli.command {
-        Command::Stiffness(a) => stiffness::run(a),
-        Command::Bench(a) => bench::run(a),
-        Command::Devices(a) => devices::run(a),
+        Command::Stiffness(a) => done(stiffness::run(a)),
+        Command::Bench(a) => done(bench::run(a)),
+        Command::Devices(a) => done(devices::run(a)),
         Command::Simulate(a) => simulate::run(a),
         Command::Sweep(a) => sweep::run(a),
-        Command::Map(a) => map::run(a),
-        Command::Merge(a) => merge::run(a),
+        Command::Map(a) => done(map::run(a)),
+        Command::Merge(a) => done(merge::run(a)),
     }
 }

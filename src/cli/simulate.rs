@@ -1,12 +1,12 @@
 //! `gearsweep simulate CASE.toml [--json] [--out DIR] [--set key=value ...] [--backend ...]`
 
-use crate::error::Error;
-use crate::export::dte_plot::{self, DtePoint};
-use crate::integrators::backend::{open_engine, Backend};
-use crate::integrators::cpu::{trajectory, Sample};
-use crate::integrators::Control;
-use crate::model::layout::contact;
-use crate::model::{Case, Metrics};
+use gearsweep::error::Error;
+use gearsweep::export::dte_plot::{self, DtePoint};
+use gearsweep::integrators::backend::{open_engine, Backend};
+use gearsweep::integrators::cpu::{trajectory, Sample};
+use gearsweep::integrators::Control;
+use gearsweep::model::layout::contact;
+use gearsweep::model::{Case, Metrics};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -56,7 +56,7 @@ struct Report<'a> {
 }
 
 /// Runs `gearsweep simulate`.
-pub fn run(args: Args) -> anyhow::Result<()> {
+pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     let case = Case::load(&args.file, &args.sets)?;
     let (mut engine, note) = open_engine(args.backend, args.adapter.as_deref())?;
     let states = engine.run(&case.batch(), &Control::default())?;
@@ -88,9 +88,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     if !m.converged {
-        anyhow::bail!("the integration diverged (|x_d| > 1 m or NaN): the metrics are not numbers");
+        eprintln!(
+            "warning: the integration diverged (|x_d| > 1 m or NaN): the response metrics are null"
+        );
+        return Ok(super::Outcome::Diverged { rows: 1, of: 1 });
     }
-    Ok(())
+    Ok(super::Outcome::Done)
 }
 
 fn summary(case: &Case, m: &Metrics, note: &str) -> String {
@@ -200,8 +203,8 @@ fn write_outputs(
             contact: s.contact,
         });
     }
-    crate::io::write_atomic(&dir.join("timeseries.csv"), &w.into_inner()?)?;
-    crate::io::write_atomic(
+    gearsweep::io::write_atomic(&dir.join("timeseries.csv"), &w.into_inner()?)?;
+    gearsweep::io::write_atomic(
         &dir.join("metrics.json"),
         serde_json::to_string_pretty(report)?.as_bytes(),
     )?;

@@ -1,10 +1,12 @@
 //! `gearsweep stiffness PAIR.toml [--json] [--table OUT.csv] [--plot OUT.png|OUT.svg]`
 
-use crate::error::{Error, Result};
-use crate::export::stiffness_plot::{draw_stiffness_plot, plot_format};
-use crate::geometry::{validate_material, PairGeometry};
-use crate::model::{resolve_mass, CaseFile, MassResolution};
-use crate::stiffness::{analytical_table, iso6336_method_b, Iso6336Stiffness, MeshStiffnessTable};
+use gearsweep::error::{Error, Result};
+use gearsweep::export::stiffness_plot::{draw_stiffness_plot, plot_format};
+use gearsweep::geometry::{validate_material, PairGeometry};
+use gearsweep::model::{resolve_mass, CaseFile, MassResolution};
+use gearsweep::stiffness::{
+    analytical_table, iso6336_method_b, Iso6336Stiffness, MeshStiffnessTable,
+};
 use serde_json::json;
 use std::path::PathBuf;
 

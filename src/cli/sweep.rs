@@ -4,11 +4,11 @@
 //! Exit codes: 0 done, 1 runtime failure, 2 bad input (or a refused `--out`), 130 interrupted
 //! by SIGINT, SIGTERM or SIGHUP (the directory is resumable).
 
-use crate::integrators::backend::{open_engine, Backend};
-use crate::sweep::lock::{shell_quote, DirLock, LOCK_FILE};
-use crate::sweep::output;
-use crate::sweep::run::estimate;
-use crate::sweep::{run_sweep, Plan, RunOptions, SweepFile};
+use gearsweep::integrators::backend::{open_engine, Backend};
+use gearsweep::sweep::lock::{shell_quote, DirLock, LOCK_FILE};
+use gearsweep::sweep::output;
+use gearsweep::sweep::run::estimate;
+use gearsweep::sweep::{run_sweep, Plan, RunOptions, SweepFile};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -44,24 +44,28 @@ pub struct Args {
     /// node that failed (a lock of this host whose process is gone is taken over without it).
     #[arg(long)]
     pub break_lock: bool,
+    /// Stop after integrating N chunks in this process, as an interruption would (exit 130,
+    /// the directory stays resumable): for time-boxed scheduler jobs.
+    #[arg(long, value_name = "N")]
+    pub stop_after_chunks: Option<usize>,
     /// Print the plan (points, lane-steps, estimated time and output size) and exit; writes nothing.
     #[arg(long)]
     pub dry_run: bool,
     /// Run only shard K of N (0-based) of the grid, or `auto` from the scheduler's environment
     /// (SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX); combine the shards with `gearsweep merge`.
-    #[arg(long, value_name = "K/N|auto", value_parser = crate::sweep::shard::parse_arg)]
-    pub shard: Option<crate::sweep::shard::ShardArg>,
+    #[arg(long, value_name = "K/N|auto", value_parser = gearsweep::sweep::shard::parse_arg)]
+    pub shard: Option<gearsweep::sweep::shard::ShardArg>,
 }
 
 static CANCEL: AtomicBool = AtomicBool::new(false);
 
 /// Runs `gearsweep sweep`.
-pub fn run(args: Args) -> anyhow::Result<()> {
+pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     let t0 = Instant::now();
     // Everything is checked before anything is written.
     let plan = Plan::new(SweepFile::load(&args.file, &args.sets)?)?;
-    let shard = crate::sweep::shard::resolve(args.shard)?;
-    let shard_ident = crate::sweep::shard::identity(&plan, &shard)?;
+    let shard = gearsweep::sweep::shard::resolve(args.shard)?;
+    let shard_ident = gearsweep::sweep::shard::identity(&plan, &shard)?;
     let (mut engine, note) = open_engine(args.backend, args.adapter.as_deref())?;
     let plan_s = t0.elapsed().as_secs_f64();
     eprintln!(
@@ -91,7 +95,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "--dry-run: nothing integrated, nothing written; --out {}",
             describe_out(&args.out)
         );
-        return Ok(());
+        return Ok(super::Outcome::Done);
     }
 
     // The writer's lock of --out, held until this command ends (released on errors and on
@@ -103,7 +107,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let _ = ctrlc::set_handler(|| {
         if CANCEL.swap(true, Ordering::SeqCst) {
             // Second signal: stop now (the finished chunks are on disk).
-            crate::sweep::lock::release_all();
+            gearsweep::sweep::lock::release_all();
             std::process::exit(130);
         }
         eprintln!("\nsignal received: stopping after dropping the chunk in flight (a second signal stops at once)");
@@ -114,7 +118,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let st = sibling(&args.out, "new");
         if st.exists() {
             only_gearsweep_files(&st)?;
-            std::fs::remove_dir_all(&st).map_err(|e| crate::Error::io(&st, e))?;
+            std::fs::remove_dir_all(&st).map_err(|e| gearsweep::Error::io(&st, e))?;
         }
         eprintln!(
             "--force: {} holds a run; building the new one in {} and swapping it in when complete",
@@ -126,16 +130,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None
     };
     let work = staging.clone().unwrap_or_else(|| args.out.clone());
-    let abort_after_chunks = std::env::var("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS")
-        .ok()
-        .and_then(|v| v.parse().ok());
     let opts = RunOptions {
         out: work.clone(),
         resume: args.resume,
         shard: (shard.index, shard.count),
         cancel: Some(&CANCEL),
         progress: std::io::stderr().is_terminal(),
-        abort_after_chunks,
+        stop_after_chunks: args.stop_after_chunks,
         backend: engine
             .describe()
             .split_whitespace()
@@ -146,7 +147,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let result = run_sweep(&plan, engine.as_mut(), &opts, plan_s).and_then(|s| {
         if args.shard.is_some() {
-            crate::sweep::shard::record(&work, &shard_ident)?;
+            gearsweep::sweep::shard::record(&work, &shard_ident)?;
         }
         Ok(s)
     });
@@ -155,7 +156,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             if let Some(st) = &staging {
                 let _ = std::fs::remove_dir_all(st);
             }
-            if matches!(e, crate::Error::Cancelled) {
+            if matches!(e, gearsweep::Error::Cancelled) {
                 let what = if staging.is_some() {
                     format!(
                         "{} is unchanged (the --force run was dropped)",
@@ -168,7 +169,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         resume_hint(&args, &plan)
                     )
                 };
-                return Err(anyhow::Error::new(crate::Error::Cancelled)
+                return Err(anyhow::Error::new(gearsweep::Error::Cancelled)
                     .context(format!("interrupted by a signal: {what}")));
             }
             return Err(e.into());
@@ -206,9 +207,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     );
     if s.diverged > 0 {
-        eprintln!("warning: {} of {} rows diverged (|x_d| > 1 m or NaN): their metrics are empty, converged = false", s.diverged, s.rows);
+        eprintln!("warning: {} of {} rows diverged (|x_d| > 1 m or NaN): their metrics are empty, converged = false (exit 3)", s.diverged, s.rows);
+        return Ok(super::Outcome::Diverged {
+            rows: s.diverged,
+            of: s.rows,
+        });
     }
-    Ok(())
+    Ok(super::Outcome::Done)
 }
 
 /// The command that resumes this run.
@@ -220,8 +225,8 @@ fn resume_hint(args: &Args, plan: &Plan) -> String {
     );
     if let Some(sh) = args.shard {
         match sh {
-            crate::sweep::shard::ShardArg::Auto => c.push_str(" --shard auto"),
-            crate::sweep::shard::ShardArg::Fixed { index, count } => {
+            gearsweep::sweep::shard::ShardArg::Auto => c.push_str(" --shard auto"),
+            gearsweep::sweep::shard::ShardArg::Fixed { index, count } => {
                 c.push_str(&format!(" --shard {index}/{count}"))
             }
         }
@@ -280,7 +285,7 @@ fn is_ours(sub: Option<&str>, name: &str, is_dir: bool) -> bool {
                     | "results.csv"
                     | ".header.csv"
                     | LOCK_FILE
-                    | crate::sweep::lock::BREAK_FILE
+                    | gearsweep::sweep::lock::BREAK_FILE
             )
         }
         Some(_) if is_dir => false,
@@ -290,12 +295,12 @@ fn is_ours(sub: Option<&str>, name: &str, is_dir: bool) -> bool {
 }
 
 /// Refuses (exit 2) unless every entry of `dir` is one of gearsweep's run files.
-fn only_gearsweep_files(dir: &Path) -> crate::Result<()> {
+fn only_gearsweep_files(dir: &Path) -> gearsweep::Result<()> {
     let mut foreign = Vec::new();
-    let list = |d: &Path| -> crate::Result<Vec<(String, bool)>> {
+    let list = |d: &Path| -> gearsweep::Result<Vec<(String, bool)>> {
         let mut v = Vec::new();
-        for e in std::fs::read_dir(d).map_err(|e| crate::Error::io(d, e))? {
-            let e = e.map_err(|e| crate::Error::io(d, e))?;
+        for e in std::fs::read_dir(d).map_err(|e| gearsweep::Error::io(d, e))? {
+            let e = e.map_err(|e| gearsweep::Error::io(d, e))?;
             let is_dir = e.file_type().map(|t| t.is_dir()).unwrap_or(false);
             v.push((e.file_name().to_string_lossy().into_owned(), is_dir));
         }
@@ -316,7 +321,7 @@ fn only_gearsweep_files(dir: &Path) -> crate::Result<()> {
         return Ok(());
     }
     foreign.sort();
-    Err(crate::Error::input(
+    Err(gearsweep::Error::input(
         "--force",
         dir.display(),
         format!(
@@ -328,21 +333,21 @@ fn only_gearsweep_files(dir: &Path) -> crate::Result<()> {
 
 /// Replaces `dir` by the finished run in `staging`: two renames on one filesystem, then the
 /// old run (gearsweep's files only, checked before) is removed.
-fn swap_in(staging: &Path, dir: &Path) -> crate::Result<()> {
+fn swap_in(staging: &Path, dir: &Path) -> gearsweep::Result<()> {
     let old = sibling(dir, "old");
     if old.exists() {
         only_gearsweep_files(&old)?;
-        std::fs::remove_dir_all(&old).map_err(|e| crate::Error::io(&old, e))?;
+        std::fs::remove_dir_all(&old).map_err(|e| gearsweep::Error::io(&old, e))?;
     }
-    std::fs::rename(dir, &old).map_err(|e| crate::Error::io(dir, e))?;
+    std::fs::rename(dir, &old).map_err(|e| gearsweep::Error::io(dir, e))?;
     if let Err(e) = std::fs::rename(staging, dir) {
         let _ = std::fs::rename(&old, dir);
-        return Err(crate::Error::Other(format!(
+        return Err(gearsweep::Error::Other(format!(
             "--force: could not move the new run {} to {}: {e}; {} is unchanged",
             staging.display(),
             dir.display(),
             dir.display()
         )));
     }
-    std::fs::remove_dir_all(&old).map_err(|e| crate::Error::io(&old, e))
+    std::fs::remove_dir_all(&old).map_err(|e| gearsweep::Error::io(&old, e))
 }

@@ -37,8 +37,10 @@ pub struct RunOptions<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Draw a progress bar on stderr (the CLI passes "stderr is a terminal").
     pub progress: bool,
-    /// Test hook: stop (as if killed) after this many chunks were written by this process.
-    pub abort_after_chunks: Option<usize>,
+    /// Stop, as an interruption would (the directory stays resumable), after this many chunks
+    /// were written by this process (`--stop-after-chunks`: time-boxed jobs, and the resume
+    /// tests).
+    pub stop_after_chunks: Option<usize>,
     /// Which engine runs, in words (recorded in run.json).
     pub backend_note: String,
     /// The engine's backend name (`cpu`, `gpu`).
@@ -330,11 +332,12 @@ pub fn run_sweep(
         output::write_manifest(dir, &manifest)?;
         lane_steps += c.clone().map(|u| plan.unit_work(u)).sum::<u64>();
         chunks_run += 1;
-        if opts.abort_after_chunks.is_some_and(|a| chunks_run >= a) && chunks_run < todo.len() {
+        if opts.stop_after_chunks.is_some_and(|a| chunks_run >= a) && chunks_run < todo.len() {
             bar.abandon();
-            return Err(Error::Other(format!(
-                "test hook: stopped after {chunks_run} chunk(s), as if killed"
-            )));
+            eprintln!(
+                "stopped after {chunks_run} chunk(s) (--stop-after-chunks); the directory is resumable"
+            );
+            return Err(Error::Cancelled);
         }
     }
     let integrate_s = ti.elapsed().as_secs_f64();

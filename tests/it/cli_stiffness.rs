@@ -1,21 +1,13 @@
 //! End-to-end tests of `gearsweep stiffness` (the real binary on tiny inputs).
 
 use gearsweep::stiffness::MeshStiffnessTable;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
+use std::process::Output;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_gearsweep"))
-}
+use super::common::gearsweep as run;
 
 fn pair_file(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("sweeps/pairs")
-        .join(name)
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("run gearsweep")
+    super::common::repo("sweeps/pairs").join(name)
 }
 
 fn stdout(o: &Output) -> String {

@@ -5,7 +5,6 @@ use gearsweep::export::maps::{draw_map, draw_maps_from_csv, MapSpec, ResonanceIn
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 const XS: [f64; 6] = [0.25, 0.5, 0.75, 1.0, 1.25, 1.5];
 /// Non-uniform on purpose.
@@ -490,12 +489,7 @@ fn errors_name_the_problem() {
     assert!(!maps_dir.exists());
 }
 
-fn gearsweep(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gearsweep"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use super::common::gearsweep;
 
 #[test]
 fn map_command_redraws_from_results_and_rejects_bad_input_with_exit_2() {

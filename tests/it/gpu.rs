@@ -1,7 +1,8 @@
 //! The GPU engine against the f64 CPU reference (issue 4), plus shader checks that need no GPU.
 //!
-//! One switch: when no adapter is found the GPU tests print "skipped: no GPU adapter" and pass,
-//! unless `GEARSWEEP_REQUIRE_GPU=1` (CI, with Mesa lavapipe installed), then they fail.
+//! The GPU gate is `common::have_gpu`: without an adapter these tests print
+//! `SKIPPED <test>: no GPU adapter` and pass, unless `GEARSWEEP_REQUIRE_GPU=1` (CI, with Mesa
+//! lavapipe installed), then they fail.
 //! `GEARSWEEP_ADAPTER=NAME` pins an adapter by name substring.
 
 use gearsweep::bench::synthetic_table;
@@ -25,15 +26,11 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 /// A GPU engine with `opts`, or `None` (test skipped) when there is no adapter — a failure
 /// instead when `GEARSWEEP_REQUIRE_GPU=1`.
 fn gpu(opts: GpuOptions) -> Option<GpuEngine> {
-    let require = std::env::var("GEARSWEEP_REQUIRE_GPU").is_ok_and(|v| v == "1");
-    match GpuContext::open(None) {
-        Ok(ctx) => Some(GpuEngine::new(ctx, opts).expect("GPU engine")),
-        Err(e) if require => panic!("GEARSWEEP_REQUIRE_GPU=1 but no GPU adapter: {e}"),
-        Err(e) => {
-            eprintln!("skipped: no GPU adapter ({e})");
-            None
-        }
+    if !super::common::have_gpu() {
+        return None;
     }
+    let ctx = GpuContext::open(None).expect("the adapter the gate found");
+    Some(GpuEngine::new(ctx, opts).expect("GPU engine"))
 }
 
 fn default_gpu() -> Option<GpuEngine> {
@@ -841,7 +838,7 @@ fn progress_adds_up_and_cancellation_stops_between_chunks() {
 
 #[test]
 fn simulate_backend_gpu_prints_the_cpu_metrics() {
-    if default_gpu().is_none() {
+    if !super::common::have_gpu() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -875,7 +872,7 @@ mean_n_per_um = 14.0
     )
     .unwrap();
     let json = |backend: &str| -> serde_json::Value {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_gearsweep"))
+        let out = std::process::Command::new(super::common::BIN)
             .args([
                 "simulate",
                 case.to_str().unwrap(),

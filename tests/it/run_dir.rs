@@ -6,13 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_gearsweep");
+use super::common::BIN;
 
-fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/fixtures/sweep")
-        .join(name)
-}
+use super::common::fixture;
 
 fn small() -> PathBuf {
     fixture("small.toml")
@@ -259,8 +255,8 @@ fn a_chunk_copied_over_another_is_recomputed_on_resume() {
     let o = sweep_env(
         &small(),
         &cut,
-        &["--backend", "cpu"],
-        &[("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS", "3")],
+        &["--backend", "cpu", "--stop-after-chunks", "3"],
+        &[],
     );
     assert!(!o.status.success());
     let m = json(&cut.join("manifest.json"));
@@ -300,15 +296,9 @@ fn a_chunk_copied_over_another_is_recomputed_on_resume() {
 
 // ---------------------------------------------------------------- 4: engines per chunk
 
-fn gpu_available() -> bool {
-    let o = run(&["devices"]);
-    o.status.success() && String::from_utf8_lossy(&o.stdout).contains("compute shaders: yes")
-}
-
 #[test]
 fn a_resume_on_another_engine_records_every_engine() {
-    if !gpu_available() {
-        eprintln!("skipped: no GPU adapter (install mesa-vulkan-drivers for lavapipe)");
+    if !super::common::have_gpu() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
@@ -316,8 +306,8 @@ fn a_resume_on_another_engine_records_every_engine() {
     let o = sweep_env(
         &small(),
         &out,
-        &["--backend", "gpu"],
-        &[("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS", "2")],
+        &["--backend", "gpu", "--stop-after-chunks", "2"],
+        &[],
     );
     assert!(!o.status.success());
     ok(&sweep(&small(), &out, &["--backend", "cpu", "--resume"]));
@@ -602,8 +592,8 @@ fn force_replaces_a_run_of_gearsweeps_files_and_a_changed_plan_gets_the_resume_c
     let o = sweep_env(
         &small(),
         &cut,
-        &["--backend", "cpu", "--set", set],
-        &[("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS", "2")],
+        &["--backend", "cpu", "--set", set, "--stop-after-chunks", "2"],
+        &[],
     );
     assert!(!o.status.success());
     let o = sweep(&small(), &cut, &["--backend", "cpu", "--resume"]);

@@ -6,16 +6,12 @@ use gearsweep::integrators::{Control, Engine};
 use gearsweep::model::{apply_overrides, read_toml_value, Case, CaseFile, Regime};
 use gearsweep::sweep::{Plan, SweepFile};
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_gearsweep");
+use super::common::BIN;
 
-fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/fixtures/sweep")
-        .join(name)
-}
+use super::common::fixture;
 
 fn sweep(file: &Path, out: &Path, extra: &[&str], env: &[(&str, &str)]) -> Output {
     let mut c = Command::new(BIN);
@@ -152,8 +148,8 @@ fn killed_and_resumed_sweep_equals_an_uninterrupted_one_row_for_row() {
     let o = sweep(
         &fixture("small.toml"),
         &cut,
-        &["--backend", "cpu"],
-        &[("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS", "2")],
+        &["--backend", "cpu", "--stop-after-chunks", "2"],
+        &[],
     );
     assert!(!o.status.success());
     assert!(!cut.join("results.csv").exists());
@@ -189,8 +185,8 @@ fn killed_and_resumed_sweep_equals_an_uninterrupted_one_row_for_row() {
     let o = sweep(
         &fixture("small.toml"),
         &cut,
-        &["--backend", "cpu", "--resume"],
-        &[("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS", "1")],
+        &["--backend", "cpu", "--resume", "--stop-after-chunks", "1"],
+        &[],
     );
     assert!(!o.status.success());
     let o = sweep(
@@ -433,11 +429,7 @@ fn shards_keep_continuation_lines_whole_and_cover_every_unit_once() {
 /// GEARSWEEP_REQUIRE_GPU=1.
 #[test]
 fn gpu_and_cpu_backends_give_matching_metrics() {
-    if let Err(e) = gearsweep::integrators::gpu::open(None) {
-        if std::env::var("GEARSWEEP_REQUIRE_GPU").as_deref() == Ok("1") {
-            panic!("GEARSWEEP_REQUIRE_GPU=1 but no GPU engine: {e}");
-        }
-        eprintln!("skipped: no GPU adapter ({e})");
+    if !super::common::have_gpu() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -550,20 +542,8 @@ fn diverged_lanes_have_empty_metrics() {
         .zip(cells.iter().map(|c| c.as_str()))
         .collect();
     assert_eq!(cell["converged"], "false");
-    for m in [
-        "dte_mean_um",
-        "dte_rms_um",
-        "dte_pp_um",
-        "dte_min_um",
-        "dte_max_um",
-        "dynamic_factor",
-        "separation_fraction",
-        "backside_fraction",
-        "impacts_per_cycle",
-        "regime",
-        "period",
-    ] {
-        assert_eq!(cell[m], "", "{m}");
+    for m in gearsweep::model::METRICS.iter().filter(|m| m.response) {
+        assert_eq!(cell[m.info.name], "", "{}", m.info.name);
     }
     assert_eq!(cell["speed_ratio"], "1.1");
     assert!(cell["mesh_frequency_hz"].parse::<f64>().unwrap() > 0.0);
@@ -590,8 +570,8 @@ fn resume_refuses_a_changed_pair_file() {
     let o = sweep(
         &file,
         &out,
-        &["--backend", "cpu"],
-        &[("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS", "1")],
+        &["--backend", "cpu", "--stop-after-chunks", "1"],
+        &[],
     );
     assert!(!o.status.success());
     // The sweep file is unchanged, but the pair file it names now gives another f_n.
@@ -626,8 +606,10 @@ fn chunks_without_a_manifest_are_not_reused() {
             "cpu",
             "--set",
             "excitation.ste_amplitude_um=1.0",
+            "--stop-after-chunks",
+            "2",
         ],
-        &[("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS", "2")],
+        &[],
     );
     assert!(!o.status.success());
     // Another sweep's chunks stay behind without their manifest: a new run must not take them.

@@ -1,15 +1,8 @@
 //! `gearsweep simulate` through the binary: JSON keys, overrides, outputs, and clear errors
 //! (field, value, rule; exit code 2; nothing written) for bad inputs.
 
+use super::common::gearsweep;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn gearsweep(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gearsweep"))
-        .args(args)
-        .output()
-        .expect("run gearsweep")
-}
 
 const CASE: &str = r#"
 [pair]
@@ -258,7 +251,7 @@ fn tabulated_stiffness_and_ste_are_read_from_csv() {
 }
 
 #[test]
-fn a_diverged_case_reports_null_metrics_and_fails() {
+fn a_diverged_case_reports_null_metrics_and_exits_3() {
     // GP1 without damping or backlash at Ω = 2 (principal parametric resonance of the
     // time-varying stiffness): the linear response grows without bound.
     let dir = tempfile::tempdir().unwrap();
@@ -272,18 +265,23 @@ fn a_diverged_case_reports_null_metrics_and_fails() {
         ),
     );
     let out = gearsweep(&["simulate", &case, "--json"]);
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "finished, but the point diverged"
+    );
     assert!(String::from_utf8_lossy(&out.stderr).contains("diverged"));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["converged"], false);
-    for k in [
-        "dte_mean_um",
-        "dte_rms_um",
-        "dynamic_factor",
-        "regime",
-        "period",
-    ] {
-        assert!(v[k].is_null(), "{k} = {} for a diverged lane", v[k]);
+    // Every response metric of the registry is null; the others locate the point.
+    for c in gearsweep::model::METRICS {
+        assert_eq!(
+            v[c.info.name].is_null(),
+            c.response,
+            "{} = {}",
+            c.info.name,
+            v[c.info.name]
+        );
     }
     assert_eq!(v["speed_ratio"], 2.0);
 }

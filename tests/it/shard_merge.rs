@@ -8,10 +8,10 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_gearsweep");
+use super::common::BIN;
 
 /// Scheduler variables a test must not inherit (cargo test may itself run inside a Slurm job).
-const SCHEDULER_VARS: [&str; 10] = [
+const SCHEDULER_VARS: [&str; 9] = [
     "SLURM_ARRAY_TASK_ID",
     "SLURM_ARRAY_TASK_COUNT",
     "SLURM_ARRAY_TASK_MIN",
@@ -21,14 +21,9 @@ const SCHEDULER_VARS: [&str; 10] = [
     "JOB_COMPLETION_INDEX",
     "GEARSWEEP_SHARD_COUNT",
     "GEARSWEEP_SHARD_FIRST",
-    "GEARSWEEP_TEST_ABORT_AFTER_CHUNKS",
 ];
 
-fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/fixtures/sweep")
-        .join(name)
-}
+use super::common::fixture;
 
 fn gearsweep(args: &[&std::ffi::OsStr], env: &[(&str, &str)]) -> Output {
     let mut c = Command::new(BIN);
@@ -434,13 +429,7 @@ fn merge_refuses_inconsistent_or_incomplete_shard_sets_and_writes_nothing() {
 
     // Unfinished: a shard stopped after 1 of its 2 chunks (chunk_lanes = 4, 7 units).
     let cut = root.join("cut").join("shard-0");
-    let o = sweep_env(
-        &f,
-        &cut,
-        Some("0/3"),
-        &[],
-        &[("GEARSWEEP_TEST_ABORT_AFTER_CHUNKS", "1")],
-    );
+    let o = sweep_env(&f, &cut, Some("0/3"), &["--stop-after-chunks", "1"], &[]);
     assert!(!o.status.success());
     let set3 = [cut.clone(), good[1].clone(), good[2].clone()];
     check(&set3, "shard 0/3 in");
@@ -506,11 +495,7 @@ fn merge_refuses_inconsistent_or_incomplete_shard_sets_and_writes_nothing() {
 
 #[test]
 fn cpu_and_gpu_shards_merge() {
-    if let Err(e) = gearsweep::integrators::gpu::open(None) {
-        if std::env::var("GEARSWEEP_REQUIRE_GPU").as_deref() == Ok("1") {
-            panic!("GEARSWEEP_REQUIRE_GPU=1 but no GPU engine: {e}");
-        }
-        eprintln!("skipped: no GPU adapter ({e})");
+    if !super::common::have_gpu() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
