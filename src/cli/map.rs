@@ -38,7 +38,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         y: args.y,
         metric: args.metric,
         filters,
-        name: None,
+        ..MapSpec::default()
     };
     if !args.results.is_file() {
         return Err(crate::Error::input(
@@ -49,7 +49,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .into());
     }
     let table = ResultsTable::read(&args.results)?;
-    maps::draw_map(&table, &spec, &args.out, None)?;
+    for note in maps::draw_map(&table, &spec, &args.out, None)? {
+        eprintln!("note: {note}");
+    }
     println!("wrote {}", args.out.display());
     Ok(())
 }

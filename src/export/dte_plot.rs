@@ -1,8 +1,9 @@
 //! Plot of x_d over time with the contact state as colour (the seed paper's Figs. 6–12).
 
-use super::fonts;
-use crate::error::{Error, Result};
+use super::figure::{self, contact_color, DrawResult, Figure, FONT_FAMILY};
+use crate::error::Result;
 use crate::model::layout::contact;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -17,47 +18,46 @@ pub struct DtePoint {
     pub contact: u32,
 }
 
-/// Colours of the three contact states.
-pub fn contact_color(c: u32) -> RGBColor {
-    match c {
-        contact::DRIVE => RGBColor(31, 119, 180),
-        contact::SEPARATED => RGBColor(255, 127, 14),
-        _ => RGBColor(214, 39, 40),
+/// Draws the series to `path` (PNG or SVG by extension), atomically.
+pub fn draw(path: &Path, title: &str, pts: &[DtePoint], backlash_um: f64) -> Result<()> {
+    let format = figure::plot_format("plot", path)?;
+    let plot = DtePlot {
+        title,
+        pts,
+        backlash_um,
+    };
+    figure::save(path, format, &plot)
+}
+
+struct DtePlot<'a> {
+    title: &'a str,
+    pts: &'a [DtePoint],
+    backlash_um: f64,
+}
+
+impl Figure for DtePlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1200, 600)
+    }
+
+    fn what(&self) -> &str {
+        "DTE plot"
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        render(root, self.title, self.pts, self.backlash_um)
     }
 }
 
-/// Draws the series to `path` (PNG or SVG by extension), atomically.
-pub fn draw(path: &Path, title: &str, pts: &[DtePoint], backlash_um: f64) -> Result<()> {
-    fonts::register();
-    let svg = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    crate::io::write_atomic_with(path, |tmp| {
-        let r = if svg {
-            render(
-                SVGBackend::new(tmp, (1200, 600)).into_drawing_area(),
-                title,
-                pts,
-                backlash_um,
-            )
-        } else {
-            render(
-                BitMapBackend::new(tmp, (1200, 600)).into_drawing_area(),
-                title,
-                pts,
-                backlash_um,
-            )
-        };
-        r.map_err(|e| Error::Other(format!("plot {}: {e}", path.display())))
-    })
-}
-
 fn render<DB: DrawingBackend>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
+    root: DrawingArea<DB, Shift>,
     title: &str,
     pts: &[DtePoint],
     backlash_um: f64,
-) -> std::result::Result<(), Box<dyn std::error::Error>>
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -81,7 +81,7 @@ where
     lo -= pad;
     hi += pad;
     let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
+        .caption(title, (FONT_FAMILY, 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(70)
@@ -90,8 +90,8 @@ where
         .configure_mesh()
         .x_desc("time t [ms]")
         .y_desc("dynamic transmission error x_d [µm]")
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 17))
+        .label_style((FONT_FAMILY, 15))
+        .axis_desc_style((FONT_FAMILY, 17))
         .draw()?;
     let back_label = if show_back {
         "x_d = −δ: back-flank contact below".to_string()
@@ -160,7 +160,7 @@ where
         .position(SeriesLabelPosition::LowerRight)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
-        .label_font(("sans-serif", 15))
+        .label_font((FONT_FAMILY, 15))
         .draw()?;
     root.present()?;
     Ok(())

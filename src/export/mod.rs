@@ -1,6 +1,7 @@
 //! Pictures and tables for people: time-series plots, stiffness plots, resonance maps.
+//! [`figure`] holds what they share (format, font, atomic save, palettes).
 
 pub mod dte_plot;
-pub mod fonts;
+pub mod figure;
 pub mod maps;
 pub mod stiffness_plot;

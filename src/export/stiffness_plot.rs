@@ -1,38 +1,14 @@
 //! The seed paper's Fig. 4/5: individual tooth-pair stiffness and the total mesh stiffness
 //! along the path of contact A→E, with A, B, D, E marked. PNG or SVG by file extension.
 
-use crate::error::{Error, Result};
+pub use super::figure::{plot_format, PlotFormat};
+use super::figure::{self, DrawResult, Figure, FONT_FAMILY};
+use crate::error::Result;
 use crate::geometry::PairGeometry;
 use crate::stiffness::MeshStiffnessTable;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
-
-/// Output format chosen from the path's extension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PlotFormat {
-    /// `.png`
-    Png,
-    /// `.svg`
-    Svg,
-}
-
-/// The format for `path`, or an input error naming `field` if the extension is neither png nor svg.
-pub fn plot_format(field: &str, path: &Path) -> Result<PlotFormat> {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("png") => Ok(PlotFormat::Png),
-        Some("svg") => Ok(PlotFormat::Svg),
-        _ => Err(Error::input(
-            field,
-            path.display(),
-            "the plot file must end in .png or .svg",
-        )),
-    }
-}
 
 /// Curves of the figure, in mm and N/µm along s ∈ \[0, AE\] from A.
 struct Curves {
@@ -95,30 +71,33 @@ pub fn draw_stiffness_plot(
     table: &MeshStiffnessTable,
 ) -> Result<()> {
     let format = plot_format("--plot", path)?;
-    super::fonts::register();
-    crate::io::write_atomic_with(path, |tmp| {
-        let size = (1100, 650);
-        let res = match format {
-            PlotFormat::Png => render(
-                BitMapBackend::new(tmp, size).into_drawing_area(),
-                geom,
-                table,
-            ),
-            PlotFormat::Svg => render(SVGBackend::new(tmp, size).into_drawing_area(), geom, table),
-        };
-        res.map_err(|e| {
-            Error::Other(format!(
-                "{}: drawing the stiffness plot failed: {e}",
-                path.display()
-            ))
-        })
-    })
+    figure::save(path, format, &StiffnessPlot { geom, table })
 }
 
-type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
+struct StiffnessPlot<'a> {
+    geom: &'a PairGeometry,
+    table: &'a MeshStiffnessTable,
+}
+
+impl Figure for StiffnessPlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1100, 650)
+    }
+
+    fn what(&self) -> &str {
+        "stiffness plot"
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        render(root, self.geom, self.table)
+    }
+}
 
 fn render<DB: DrawingBackend>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
+    root: DrawingArea<DB, Shift>,
     geom: &PairGeometry,
     table: &MeshStiffnessTable,
 ) -> DrawResult
@@ -137,7 +116,7 @@ where
         s.teeth[0], s.teeth[1], s.module_mm, s.profile_shift[0], s.profile_shift[1], s.face_width_mm, geom.contact_ratio
     );
     let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
+        .caption(title, (FONT_FAMILY, 22))
         .margin(18)
         .x_label_area_size(55)
         .y_label_area_size(70)
@@ -148,8 +127,8 @@ where
         .y_desc("stiffness [N/µm]")
         .x_label_formatter(&|v| format!("{v:.0}"))
         .y_label_formatter(&|v| format!("{v:.0}"))
-        .label_style(("sans-serif", 16))
-        .axis_desc_style(("sans-serif", 18))
+        .label_style((FONT_FAMILY, 16))
+        .axis_desc_style((FONT_FAMILY, 18))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
 
@@ -219,7 +198,7 @@ where
         chart.draw_series([Text::new(
             name.to_string(),
             (x - 0.008 * ae, ymax * 0.985),
-            ("sans-serif", 20).into_font().color(&col),
+            (FONT_FAMILY, 20).into_font().color(&col),
         )])?;
     }
     chart
@@ -227,7 +206,7 @@ where
         .position(SeriesLabelPosition::LowerRight)
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
-        .label_font(("sans-serif", 16))
+        .label_font((FONT_FAMILY, 16))
         .draw()?;
     root.present()?;
     Ok(())

@@ -689,89 +689,6 @@ fn parse_axis(written: &str, v: &toml::Value) -> Result<Axis> {
     Ok(axis)
 }
 
-fn parse_maps(output: Option<toml::Value>) -> Result<Vec<MapSpec>> {
-    let Some(output) = output else {
-        return Ok(vec![]);
-    };
-    let t = output
-        .as_table()
-        .ok_or_else(|| Error::input("output", &output, "must be a table"))?;
-    let mut maps = Vec::new();
-    for (k, v) in t {
-        if k != "map" {
-            return Err(Error::input(
-                format!("output.{k}"),
-                v,
-                "unknown output key (expected [[output.map]])",
-            ));
-        }
-        let list = v.as_array().ok_or_else(|| {
-            Error::input("output.map", v, "write each map as an [[output.map]] table")
-        })?;
-        for (i, m) in list.iter().enumerate() {
-            let field = |f: &str| format!("output.map[{i}].{f}");
-            let mt = m
-                .as_table()
-                .ok_or_else(|| Error::input(format!("output.map[{i}]"), m, "must be a table"))?;
-            for key in mt.keys() {
-                if !["x", "y", "metric", "where", "name"].contains(&key.as_str()) {
-                    return Err(Error::input(
-                        field(key),
-                        &mt[key],
-                        "unknown map key (expected x, y, metric, where, name)",
-                    ));
-                }
-            }
-            let s = |f: &str, required: bool| -> Result<Option<String>> {
-                match mt.get(f) {
-                    Some(toml::Value::String(s)) if !s.is_empty() => Ok(Some(s.clone())),
-                    None if !required => Ok(None),
-                    None => Err(Error::input(
-                        field(f),
-                        "(missing)",
-                        "required: a results.csv column name",
-                    )),
-                    Some(other) => Err(Error::input(
-                        field(f),
-                        other,
-                        "must be a column name (string)",
-                    )),
-                }
-            };
-            let mut filters = Vec::new();
-            if let Some(w) = mt.get("where") {
-                let wt = w.as_table().ok_or_else(|| {
-                    Error::input(field("where"), w, "must be a table { column = value }")
-                })?;
-                for (c, val) in wt {
-                    let cell = match val {
-                        toml::Value::String(s) => s.clone(),
-                        toml::Value::Integer(i) => format!("{}", *i as f64),
-                        toml::Value::Float(x) => format!("{x}"),
-                        toml::Value::Boolean(b) => b.to_string(),
-                        other => {
-                            return Err(Error::input(
-                                field(&format!("where.{c}")),
-                                other,
-                                "must be a number or string",
-                            ))
-                        }
-                    };
-                    filters.push((c.clone(), cell));
-                }
-            }
-            maps.push(MapSpec {
-                x: s("x", true)?.unwrap_or_default(),
-                y: s("y", true)?.unwrap_or_default(),
-                metric: s("metric", true)?.unwrap_or_default(),
-                filters,
-                name: s("name", false)?,
-            });
-        }
-    }
-    Ok(maps)
-}
-
 impl SweepFile {
     /// Reads a sweep file and applies `--set` overrides (which may also address `sweep.*`).
     pub fn load(path: &Path, sets: &[String]) -> Result<Self> {
@@ -872,7 +789,7 @@ impl SweepFile {
                 ));
             }
         }
-        let maps = parse_maps(output)?;
+        let maps = crate::export::maps::parse_output(output)?;
         Ok(Self {
             path: path.into(),
             case_doc: doc,

@@ -1,0 +1,310 @@
+//! Map axes: the swept values of a column, the cell edges between them, and how the axis is
+//! drawn (linear, log, or one equal cell per value), as a plotters coordinate.
+//!
+//! - Evenly spaced values (and axes of one or two values) are linear, with round ticks.
+//! - Positive values over at least a decade that are not evenly spaced are log: geometric cell
+//!   edges; ticks at the swept values when there are at most [`MAX_VALUE_TICKS`], else 1-2-5 per
+//!   decade. (`backlash_um = [0.1, 0.2, 0.5, 1, 2, 5, 20]`: each value gets a fair share.)
+//! - Values spanning decades that are not all positive (a zero or a sign change, such as
+//!   `[0, 0.1, 1, 10]`), where the widest gap is at least ten times the narrowest, are drawn as
+//!   categories: one equal cell per value, ticks at the swept values.
+
+use plotters::coord::ranged1d::{KeyPointHint, NoDefaultFormatting, ValueFormatter};
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::Ranged;
+use std::ops::Range;
+
+/// At most this many swept values are labelled one by one.
+pub(super) const MAX_VALUE_TICKS: usize = 12;
+
+/// How an axis is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Scale {
+    Linear,
+    Log,
+    /// One equal cell per value.
+    Categorical,
+}
+
+/// One axis: sorted distinct values, the cell edges between them, and the scale.
+#[derive(Debug, Clone)]
+pub(super) struct Axis {
+    pub name: String,
+    pub values: Vec<f64>,
+    /// `values.len() + 1` edges; cell i spans `edges[i]..edges[i + 1]`.
+    pub edges: Vec<f64>,
+    pub scale: Scale,
+}
+
+impl Axis {
+    pub fn new(name: &str, values: Vec<f64>) -> Self {
+        let scale = scale_of(&values);
+        let edges = edges(&values, scale);
+        Axis {
+            name: name.to_string(),
+            values,
+            edges,
+            scale,
+        }
+    }
+
+    pub fn range(&self) -> Range<f64> {
+        self.edges[0]..self.edges[self.edges.len() - 1]
+    }
+
+    /// The plotters coordinate of this axis.
+    pub fn coord(&self) -> MapAxis {
+        let value_ticks = match self.scale {
+            Scale::Linear => None,
+            Scale::Log if self.values.len() > MAX_VALUE_TICKS => None,
+            Scale::Log => Some(self.values.clone()),
+            Scale::Categorical => {
+                let step = self.values.len().div_ceil(MAX_VALUE_TICKS);
+                Some(self.values.iter().step_by(step).copied().collect())
+            }
+        };
+        MapAxis {
+            lo: self.edges[0],
+            hi: self.edges[self.edges.len() - 1],
+            kind: match self.scale {
+                Scale::Linear => AxisKind::Linear,
+                Scale::Log => AxisKind::Log,
+                Scale::Categorical => AxisKind::Categorical(self.values.clone()),
+            },
+            value_ticks,
+        }
+    }
+}
+
+/// The scale for sorted distinct `v` (see the module docs).
+fn scale_of(v: &[f64]) -> Scale {
+    let n = v.len();
+    if n < 3 {
+        return Scale::Linear;
+    }
+    let gaps: Vec<f64> = v.windows(2).map(|w| w[1] - w[0]).collect();
+    let (gmin, gmax) = min_max(&gaps);
+    if gmax <= gmin * 1.05 {
+        return Scale::Linear; // evenly spaced (a linear range)
+    }
+    if v[0] > 0.0 && v[n - 1] / v[0] >= 10.0 {
+        return Scale::Log;
+    }
+    if v[0] <= 0.0 && gmax >= 10.0 * gmin {
+        return Scale::Categorical;
+    }
+    Scale::Linear
+}
+
+fn min_max(v: &[f64]) -> (f64, f64) {
+    v.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        })
+}
+
+/// Cell edges: midpoints between neighbours (geometric on a log axis), the outer cells as wide
+/// as their neighbours; a single value gets ±5 % (±0.5 at zero).
+fn edges(values: &[f64], scale: Scale) -> Vec<f64> {
+    let n = values.len();
+    let mut edges = Vec::with_capacity(n + 1);
+    if n == 1 {
+        let v = values[0];
+        let d = if v != 0.0 { 0.05 * v.abs() } else { 0.5 };
+        edges.extend([v - d, v + d]);
+    } else if scale == Scale::Log {
+        edges.push(values[0] * (values[0] / values[1]).sqrt());
+        edges.extend(values.windows(2).map(|w| (w[0] * w[1]).sqrt()));
+        edges.push(values[n - 1] * (values[n - 1] / values[n - 2]).sqrt());
+    } else {
+        edges.push(values[0] - 0.5 * (values[1] - values[0]));
+        edges.extend(values.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+        edges.push(values[n - 1] + 0.5 * (values[n - 1] - values[n - 2]));
+    }
+    edges
+}
+
+/// How [`MapAxis`] maps a value to the drawing.
+#[derive(Debug, Clone)]
+pub(super) enum AxisKind {
+    Linear,
+    Log,
+    /// Piecewise linear through value i ↦ position i + ½ of n equal cells (the arithmetic cell
+    /// edges then land on whole positions).
+    Categorical(Vec<f64>),
+}
+
+/// A plotters coordinate: linear, log (1-2-5 ticks per decade) or categorical, optionally
+/// with ticks at the swept values.
+#[derive(Debug, Clone)]
+pub(super) struct MapAxis {
+    pub lo: f64,
+    pub hi: f64,
+    pub kind: AxisKind,
+    /// Ticks at these values instead of round numbers.
+    pub value_ticks: Option<Vec<f64>>,
+}
+
+impl MapAxis {
+    /// A linear axis over `lo..hi` with round ticks (the colour bar).
+    pub fn linear(lo: f64, hi: f64) -> Self {
+        MapAxis {
+            lo,
+            hi,
+            kind: AxisKind::Linear,
+            value_ticks: None,
+        }
+    }
+
+    /// The position of `v` as a fraction of the axis (0 at `lo`, 1 at `hi`).
+    fn fraction(&self, v: f64) -> f64 {
+        match &self.kind {
+            AxisKind::Linear => (v - self.lo) / (self.hi - self.lo),
+            AxisKind::Log => (v.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln()),
+            AxisKind::Categorical(values) => {
+                categorical_position(values, v) / values.len() as f64
+            }
+        }
+    }
+}
+
+/// Position of `v` on n equal cells, piecewise linear through value i ↦ i + ½, extended
+/// linearly beyond the first and last values.
+fn categorical_position(values: &[f64], v: f64) -> f64 {
+    let n = values.len();
+    if n < 2 {
+        return 0.5;
+    }
+    let i = values.partition_point(|&x| x < v).clamp(1, n - 1);
+    let (a, b) = (values[i - 1], values[i]);
+    (i - 1) as f64 + 0.5 + (v - a) / (b - a)
+}
+
+impl Ranged for MapAxis {
+    type FormatOption = NoDefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let t = self.fraction(*v);
+        let t = if t.is_finite() {
+            t.clamp(-10.0, 10.0)
+        } else {
+            0.0
+        };
+        limit.0 + (f64::from(limit.1 - limit.0) * t).round() as i32
+    }
+
+    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        if let Some(ticks) = &self.value_ticks {
+            return ticks.clone();
+        }
+        if matches!(self.kind, AxisKind::Log) {
+            let ticks = log_ticks(self.lo, self.hi, hint.max_num_points());
+            if ticks.len() >= 2 {
+                return ticks;
+            }
+        }
+        RangedCoordf64::from(self.lo..self.hi).key_points(hint)
+    }
+
+    fn range(&self) -> Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+impl ValueFormatter<f64> for MapAxis {
+    fn format(v: &f64) -> String {
+        fmt_tick(*v)
+    }
+}
+
+/// 1-9, 1-2-5 or 1 per decade: the densest set with at most `max` ticks in `lo..hi`.
+pub(super) fn log_ticks(lo: f64, hi: f64, max: usize) -> Vec<f64> {
+    let (d0, d1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let sets: [&[f64]; 3] = [
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+        &[1.0, 2.0, 5.0],
+        &[1.0],
+    ];
+    let mut best = Vec::new();
+    for set in sets {
+        let ticks: Vec<f64> = (d0..=d1)
+            .flat_map(|d| set.iter().map(move |m| m * 10f64.powi(d)))
+            .filter(|v| *v >= lo * (1.0 - 1e-9) && *v <= hi * (1.0 + 1e-9))
+            .collect();
+        if ticks.len() <= max.max(2) {
+            return ticks;
+        }
+        best = ticks;
+    }
+    best
+}
+
+/// Tick text: up to 6 significant digits, trailing zeros trimmed, scientific for extremes.
+pub(super) fn fmt_tick(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-4..1e6).contains(&a) {
+        let s = format!("{v:.3e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = m.trim_end_matches('0').trim_end_matches('.');
+        return format!("{m}e{e}");
+    }
+    let prec = (5 - a.log10().floor() as i32).clamp(0, 12) as usize;
+    let s = format!("{v:.prec$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_axis_detection_and_edges() {
+        let v: Vec<f64> = (0..5).map(|i| 10f64.powf(i as f64 * 0.5)).collect();
+        let a = Axis::new("x", v);
+        assert_eq!(a.scale, Scale::Log);
+        assert!((a.edges[1] - 10f64.powf(0.25)).abs() < 1e-12);
+        let b = Axis::new("x", vec![1.0, 2.0, 4.0, 5.0]);
+        assert_eq!(b.scale, Scale::Linear);
+        assert_eq!(b.edges, vec![0.5, 1.5, 3.0, 4.5, 5.5]);
+        assert_eq!(
+            log_ticks(50.0, 3000.0, 10),
+            vec![50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0]
+        );
+    }
+
+    #[test]
+    fn lists_spanning_decades_are_log_or_categorical_with_value_ticks() {
+        let paper = vec![0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 20.0];
+        let a = Axis::new("backlash_um", paper.clone());
+        assert_eq!(a.scale, Scale::Log);
+        assert_eq!(a.coord().value_ticks, Some(paper));
+        // An even range stays linear, whatever it spans.
+        let lin: Vec<f64> = (1..=20).map(f64::from).collect();
+        assert_eq!(Axis::new("x", lin).scale, Scale::Linear);
+        // With a zero: one equal cell per value.
+        let c = Axis::new("x", vec![0.0, 0.1, 1.0, 10.0]);
+        assert_eq!(c.scale, Scale::Categorical);
+        let m = c.coord();
+        for (i, v) in c.values.iter().enumerate() {
+            assert!((m.fraction(*v) - (i as f64 + 0.5) / 4.0).abs() < 1e-12);
+        }
+        for (i, e) in c.edges.iter().enumerate() {
+            assert!((m.fraction(*e) - i as f64 / 4.0).abs() < 1e-12, "edge {i}");
+        }
+    }
+
+    #[test]
+    fn ticks_read_well() {
+        assert_eq!(fmt_tick(0.25), "0.25");
+        assert_eq!(fmt_tick(1500.0), "1500");
+        assert_eq!(fmt_tick(2e-6), "2e-6");
+    }
+}

@@ -1,0 +1,312 @@
+//! Rendering a map on a plotters backend: title, cells, axes, resonance lines, and the side
+//! panel (colour bar or category legend, the grey cells, the line legend).
+
+use super::axis::MapAxis;
+use super::{Cell, MapData};
+use crate::export::figure::{self, DrawResult, FONT_FAMILY};
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+/// Picture size in pixels (PNG and SVG).
+pub(super) const SIZE: (u32, u32) = (1100, 760);
+
+/// Height of the title block.
+const HEAD_H: u32 = 78;
+/// Width of the side panel.
+const SIDE_W: u32 = 270;
+/// Plot margins and the x label area (the side panel lines up with them).
+const TOP: u32 = 30;
+const BOTTOM: u32 = 10;
+const X_AREA: u32 = 60;
+
+type MapChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<MapAxis, MapAxis>>;
+
+/// Draws the whole map on `root`.
+pub(super) fn render<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapData) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let (w, _) = root.dim_in_pixel();
+    let (head, body) = root.split_vertically(HEAD_H);
+    draw_header(&head, m, w)?;
+    let (plot, side) = body.split_horizontally(w - SIDE_W);
+    let mut chart = ChartBuilder::on(&plot)
+        .margin_top(TOP)
+        .margin_bottom(BOTTOM)
+        .margin_left(10)
+        .margin_right(if m.lines.iter().any(|l| !l.on_x) {
+            60
+        } else {
+            20
+        })
+        .x_label_area_size(X_AREA)
+        .y_label_area_size(80)
+        .build_cartesian_2d(m.x.coord(), m.y.coord())?;
+    draw_cells(&mut chart, m)?;
+    draw_axes(&mut chart, m)?;
+    draw_resonance_lines(&mut chart, &plot, m)?;
+    draw_side_panel(&side, m)?;
+    root.present()?;
+    Ok(())
+}
+
+fn draw_header<DB: DrawingBackend>(head: &DrawingArea<DB, Shift>, m: &MapData, w: u32) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let center = Pos::new(HPos::Center, VPos::Top);
+    head.draw(&Text::new(
+        m.title.clone(),
+        (w as i32 / 2, 12),
+        (FONT_FAMILY, 24).into_font().color(&BLACK).pos(center),
+    ))?;
+    head.draw(&Text::new(
+        m.subtitle.clone(),
+        (w as i32 / 2, 46),
+        (FONT_FAMILY, 16)
+            .into_font()
+            .color(&BLACK.mix(0.75))
+            .pos(center),
+    ))?;
+    Ok(())
+}
+
+/// The colour of a cell.
+fn cell_color(m: &MapData, c: &Cell) -> RGBColor {
+    match c {
+        Cell::NoData => figure::NO_DATA,
+        Cell::Diverged => figure::DIVERGED,
+        Cell::Num(v) => figure::viridis((v - m.color.0) / (m.color.1 - m.color.0)),
+        Cell::Cat(i) => m.categories[*i].color,
+    }
+}
+
+/// The cells, merging horizontal runs of one colour into one rectangle.
+fn draw_cells<DB: DrawingBackend>(chart: &mut MapChart<'_, DB>, m: &MapData) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let nx = m.nx();
+    let mut rects = Vec::new();
+    for j in 0..m.y.values.len() {
+        let row = &m.cells[j * nx..(j + 1) * nx];
+        let mut i0 = 0;
+        while i0 < nx {
+            let col = cell_color(m, &row[i0]);
+            let mut i1 = i0 + 1;
+            while i1 < nx && cell_color(m, &row[i1]) == col {
+                i1 += 1;
+            }
+            rects.push(Rectangle::new(
+                [
+                    (m.x.edges[i0], m.y.edges[j]),
+                    (m.x.edges[i1], m.y.edges[j + 1]),
+                ],
+                col.filled(),
+            ));
+            i0 = i1;
+        }
+    }
+    chart.draw_series(rects)?;
+    Ok(())
+}
+
+/// Ticks, axis labels with units, and a frame.
+fn draw_axes<DB: DrawingBackend>(chart: &mut MapChart<'_, DB>, m: &MapData) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(m.x_label.clone())
+        .y_desc(m.y_label.clone())
+        .x_labels(10)
+        .y_labels(10)
+        .label_style((FONT_FAMILY, 15))
+        .axis_desc_style((FONT_FAMILY, 18))
+        .draw()?;
+    let (xr, yr) = (m.x.range(), m.y.range());
+    chart.draw_series(std::iter::once(Rectangle::new(
+        [(xr.start, yr.start), (xr.end, yr.end)],
+        BLACK.stroke_width(1),
+    )))?;
+    Ok(())
+}
+
+/// Resonance lines: a black dash under a white dash reads on every colour; the label at the
+/// line's top (vertical lines) or right end (horizontal lines).
+fn draw_resonance_lines<DB: DrawingBackend>(
+    chart: &mut MapChart<'_, DB>,
+    plot: &DrawingArea<DB, Shift>,
+    m: &MapData,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    for l in &m.lines {
+        for seg in &l.segments {
+            for (color, width) in [(BLACK, 4), (WHITE, 2)] {
+                chart.draw_series(DashedLineSeries::new(
+                    seg.clone(),
+                    9,
+                    6,
+                    color.stroke_width(width),
+                ))?;
+            }
+        }
+        let points = l.segments.iter().flatten().copied();
+        let (pt, pos) = if l.on_x {
+            let p = points.max_by(|a, b| a.1.total_cmp(&b.1)).expect("segment");
+            let (px, py) = chart.backend_coord(&p);
+            ((px, py - 4), Pos::new(HPos::Center, VPos::Bottom))
+        } else {
+            let p = points.max_by(|a, b| a.0.total_cmp(&b.0)).expect("segment");
+            let (px, py) = chart.backend_coord(&p);
+            ((px + 6, py), Pos::new(HPos::Left, VPos::Center))
+        };
+        // backend_coord is in root pixels; `plot` is at the root's left edge below the header.
+        let (ox, oy) = plot.get_base_pixel();
+        plot.draw(&Text::new(
+            l.label.clone(),
+            (pt.0 - ox, pt.1 - oy),
+            (FONT_FAMILY, 16).into_font().color(&BLACK).pos(pos),
+        ))?;
+    }
+    Ok(())
+}
+
+/// Colour bar or category legend, then the grey cells and the line legend at the bottom.
+fn draw_side_panel<DB: DrawingBackend>(side: &DrawingArea<DB, Shift>, m: &MapData) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let mut greys: Vec<(RGBColor, &str)> = Vec::new();
+    if m.cells.contains(&Cell::NoData) {
+        greys.push((figure::NO_DATA, "no data"));
+    }
+    if m.cells.contains(&Cell::Diverged) {
+        greys.push((figure::DIVERGED, "diverged (not converged)"));
+    }
+    let (_, side_h) = side.dim_in_pixel();
+    let lower_h = 28 * greys.len() as u32 + if m.lines.is_empty() { 0 } else { 50 } + 10;
+    let (upper, lower) = side.split_vertically(side_h.saturating_sub(lower_h.max(BOTTOM + X_AREA)));
+    if m.categories.is_empty() {
+        draw_color_bar(&upper, m)?;
+    } else {
+        draw_category_legend(&upper, m)?;
+    }
+    let mut yy = 5;
+    for (col, label) in &greys {
+        swatch(&lower, 20, yy, *col, label)?;
+        yy += 28;
+    }
+    if !m.lines.is_empty() {
+        draw_line_legend(&lower, yy)?;
+    }
+    Ok(())
+}
+
+fn draw_color_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, m: &MapData) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let (vlo, vhi) = m.color;
+    let mut bar = ChartBuilder::on(area)
+        .margin_top(TOP)
+        .margin_bottom(10)
+        .margin_left(30)
+        .margin_right(SIDE_W.saturating_sub(30 + 36 + 100))
+        .set_label_area_size(LabelAreaPosition::Right, 100)
+        .build_cartesian_2d(RangedCoordf64::from(0.0..1.0), MapAxis::linear(vlo, vhi))?;
+    let n = 256;
+    bar.draw_series((0..n).map(|i| {
+        let (a, b) = (
+            vlo + (vhi - vlo) * i as f64 / n as f64,
+            vlo + (vhi - vlo) * (i + 1) as f64 / n as f64,
+        );
+        Rectangle::new(
+            [(0.0, a), (1.0, b)],
+            figure::viridis((i as f64 + 0.5) / n as f64).filled(),
+        )
+    }))?;
+    bar.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .set_all_tick_mark_size(8)
+        .y_labels(10)
+        .y_desc(m.metric_label.clone())
+        .label_style((FONT_FAMILY, 15))
+        .axis_desc_style((FONT_FAMILY, 17))
+        .draw()?;
+    bar.draw_series(std::iter::once(Rectangle::new(
+        [(0.0, vlo), (1.0, vhi)],
+        BLACK.stroke_width(1),
+    )))?;
+    Ok(())
+}
+
+fn draw_category_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    m: &MapData,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    area.draw(&Text::new(
+        m.metric_label.clone(),
+        (20, TOP as i32),
+        (FONT_FAMILY, 16, FontStyle::Bold)
+            .into_font()
+            .color(&BLACK),
+    ))?;
+    for (i, c) in m.categories.iter().enumerate() {
+        swatch(area, 20, TOP as i32 + 30 + 28 * i as i32, c.color, &c.label)?;
+    }
+    Ok(())
+}
+
+/// "resonance lines: f_mesh = f_n, f_n/2, f_n/3" with a sample of the dash.
+fn draw_line_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, yy: i32) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    for (a, b) in [(20, 25), (29, 34), (38, 43)] {
+        for (color, width) in [(BLACK, 4), (WHITE, 2)] {
+            area.draw(&PathElement::new(
+                [(a, yy + 9), (b, yy + 9)],
+                color.stroke_width(width),
+            ))?;
+        }
+    }
+    let font = (FONT_FAMILY, 15).into_font().color(&BLACK);
+    area.draw(&Text::new("resonance lines:", (52, yy), font.clone()))?;
+    area.draw(&Text::new("f_mesh = f_n, f_n/2, f_n/3", (52, yy + 20), font))?;
+    Ok(())
+}
+
+fn swatch<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    x: i32,
+    y: i32,
+    color: RGBColor,
+    label: &str,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    area.draw(&Rectangle::new([(x, y), (x + 18, y + 18)], color.filled()))?;
+    area.draw(&Rectangle::new(
+        [(x, y), (x + 18, y + 18)],
+        BLACK.stroke_width(1),
+    ))?;
+    area.draw(&Text::new(
+        label.to_string(),
+        (x + 26, y + 1),
+        (FONT_FAMILY, 15).into_font().color(&BLACK),
+    ))?;
+    Ok(())
+}
