@@ -597,3 +597,258 @@ fn map_command_redraws_from_results_and_rejects_bad_input_with_exit_2() {
     left.retain(|f| f.starts_with("bad") || f.contains("tmp"));
     assert!(left.is_empty(), "no half-written files: {left:?}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Issue 10 item 17: values kept apart, axes spanning decades, a fixed colour scale, `--where`
+// as printed.
+
+fn table_of(dir: &Path, name: &str, text: &str) -> (PathBuf, ResultsTable) {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    let t = ResultsTable::read(&p).unwrap();
+    (p, t)
+}
+
+/// The cell rows of a map SVG whose rows are each one colour: (top y, height, fill) of the
+/// filled rectangles wider than 200 px (not the background, legend swatches or colour bar), top
+/// to bottom.
+fn row_rects(svg: &str) -> Vec<(i32, i32, String)> {
+    let attr = |tag: &str, name: &str| -> String {
+        let key = format!(" {name}=\"");
+        let start = tag.find(&key).unwrap() + key.len();
+        tag[start..].split('"').next().unwrap().to_string()
+    };
+    let mut rows: Vec<(i32, i32, String)> = svg
+        .split("<rect")
+        .skip(1)
+        .map(|r| r.split("/>").next().unwrap())
+        .filter(|r| r.contains(" fill=\"#"))
+        .map(|r| {
+            let n = |k: &str| attr(r, k).parse::<i32>().unwrap();
+            (n("y"), n("height"), n("width"), attr(r, "fill"))
+        })
+        .filter(|&(_, _, w, ref fill)| w > 200 && w < 1100 && fill != "#FFFFFF")
+        .map(|(y, h, _, fill)| (y, h, fill))
+        .collect();
+    rows.sort();
+    rows
+}
+
+fn hex(c: plotters::style::RGBColor) -> String {
+    format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+}
+
+#[test]
+fn nearly_equal_axis_values_that_the_sweep_keeps_apart_are_not_merged() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, t) = table_of(
+        dir.path(),
+        "r.csv",
+        "speed_ratio,backlash_um,dte_pp_um\n0.5,0.1,1\n0.5,0.100000000001,2\n1,0.1,3\n1,0.100000000001,4\n",
+    );
+    let out = dir.path().join("m.csv");
+    draw_map(&t, &MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um"), &out, None).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap(),
+        "backlash_um\\speed_ratio,0.5,1\n0.1,1,3\n0.100000000001,2,4\n"
+    );
+
+    // A nearly equal value in another swept column is a value to fix, not a duplicate row.
+    let (_, t) = table_of(
+        dir.path(),
+        "l.csv",
+        "speed_ratio,backlash_um,load_n_per_mm,dte_pp_um\n0.5,10,100,1\n0.5,10,100.0000000001,2\n",
+    );
+    let e = draw_map(&t, &MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um"), &out, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`load_n_per_mm` (100, 100.0000000001)"),
+        "the varying input is named: {e}"
+    );
+    for (value, want) in [("100", "1"), ("100.0000000001", "2")] {
+        let spec =
+            MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um").filter("load_n_per_mm", value);
+        let notes = draw_map(&t, &spec, &out, None).unwrap();
+        assert!(notes.is_empty(), "an exact value: {notes:?}");
+        let (_, _, cells) = read_matrix(&out);
+        assert_eq!(cells[&(0, 0)], want, "load_n_per_mm = {value}");
+    }
+}
+
+#[test]
+fn list_axes_spanning_decades_are_drawn_log_or_categorical_with_ticks_at_the_swept_values() {
+    let dir = tempfile::tempdir().unwrap();
+    // The paper sweeps' backlash list; one category per row so each row is one rectangle.
+    let backlash = ["0.1", "0.2", "0.5", "1", "2", "5", "20"];
+    let mut s = String::from("load_n_per_mm,backlash_um,band\n");
+    for (j, b) in backlash.iter().enumerate() {
+        for x in [100, 200, 300] {
+            let _ = writeln!(s, "{x},{b},band{j}");
+        }
+    }
+    let (_, t) = table_of(dir.path(), "r.csv", &s);
+    let out = dir.path().join("log.svg");
+    draw_map(&t, &MapSpec::new("load_n_per_mm", "backlash_um", "band"), &out, None).unwrap();
+    let svg = std::fs::read_to_string(&out).unwrap();
+    let rows = row_rects(&svg);
+    assert_eq!(rows.len(), backlash.len(), "{rows:?}");
+    let total: i32 = rows.iter().map(|r| r.1).sum();
+    let top = rows[0].1; // the 20 µm row is drawn at the top
+    assert!(
+        f64::from(top) < 0.3 * f64::from(total),
+        "the 20 µm row takes {top} of {total} px (linear: more than half)"
+    );
+    let thinnest = rows.iter().map(|r| r.1).min().unwrap();
+    assert!(thinnest >= 40, "every row is readable: {rows:?}");
+    for b in backlash {
+        assert!(svg.contains(&format!("\n{b}\n")), "a tick at {b} µm");
+    }
+
+    // With a zero the axis cannot be log: one equal cell per value, ticks at the values.
+    let mut s = String::from("load_n_per_mm,ste_amplitude_um,band\n");
+    for (j, a) in ["0", "0.1", "1", "10"].iter().enumerate() {
+        for x in [100, 200, 300] {
+            let _ = writeln!(s, "{x},{a},band{j}");
+        }
+    }
+    let (_, t) = table_of(dir.path(), "c.csv", &s);
+    let out = dir.path().join("cat.svg");
+    draw_map(&t, &MapSpec::new("load_n_per_mm", "ste_amplitude_um", "band"), &out, None).unwrap();
+    let svg = std::fs::read_to_string(&out).unwrap();
+    let heights: Vec<i32> = row_rects(&svg).iter().map(|r| r.1).collect();
+    assert_eq!(heights.len(), 4, "{heights:?}");
+    assert!(
+        heights.iter().max().unwrap() - heights.iter().min().unwrap() <= 1,
+        "equal cells: {heights:?}"
+    );
+    for a in ["0", "0.1", "1", "10"] {
+        assert!(svg.contains(&format!("\n{a}\n")), "a tick at {a}");
+    }
+}
+
+#[test]
+fn a_fixed_colour_range_puts_the_up_and_down_maps_on_one_scale() {
+    let dir = tempfile::tempdir().unwrap();
+    // Up: 10 and 20; down: 10 and 30 (rows uniform).
+    let mut s = String::from("direction,speed_ratio,backlash_um,dte_pp_um\n");
+    for (dir_, top) in [("up", 20), ("down", 30)] {
+        for x in ["0.5", "0.75", "1"] {
+            let _ = writeln!(s, "{dir_},{x},10,10");
+            let _ = writeln!(s, "{dir_},{x},20,{top}");
+        }
+    }
+    let (_, t) = table_of(dir.path(), "r.csv", &s);
+    let v = gearsweep::export::figure::viridis;
+    let colours = |spec: &MapSpec, name: &str| -> (Vec<String>, String) {
+        let out = dir.path().join(name);
+        draw_map(&t, spec, &out, None).unwrap();
+        let svg = std::fs::read_to_string(&out).unwrap();
+        (row_rects(&svg).into_iter().map(|r| r.2).collect(), svg)
+    };
+    let base = MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um");
+    for (d, top) in [("up", 20.0), ("down", 30.0)] {
+        let spec = base.clone().filter("direction", d).color_range(0.0, 40.0);
+        let (rows, svg) = colours(&spec, &format!("{d}.svg"));
+        // Top row first (y = 20), then y = 10: colours of the shared 0..40 scale.
+        assert_eq!(rows, vec![hex(v(top / 40.0)), hex(v(0.25))], "{d}");
+        assert!(svg.contains("colour scale 0 to 40"), "{d}: the subtitle says so");
+        assert!(svg.contains("\n40\n") && svg.contains("\n0\n"), "{d}: the bar spans 0..40");
+    }
+    // Without it, each map spans its own data.
+    let (rows, _) = colours(&base.clone().filter("direction", "up"), "free.svg");
+    assert_eq!(rows, vec![hex(v(1.0)), hex(v(0.0))]);
+    // Values beyond a fixed end are counted in the subtitle.
+    let (_, svg) = colours(
+        &base.clone().filter("direction", "down").color_range(0.0, 25.0),
+        "beyond.svg",
+    );
+    assert!(svg.contains("3 cells beyond it"), "three cells of 30 > 25");
+    // A categorical metric has no colour scale to fix.
+    let mut s = String::from("speed_ratio,backlash_um,regime\n0.5,10,no_impact\n1,10,single_sided\n");
+    s.push_str("0.5,20,no_impact\n1,20,no_impact\n");
+    let (_, tc) = table_of(dir.path(), "c.csv", &s);
+    let e = draw_map(
+        &tc,
+        &MapSpec::new("speed_ratio", "backlash_um", "regime").color_range(0.0, 1.0),
+        &dir.path().join("c.svg"),
+        None,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("categories"), "{e}");
+}
+
+#[test]
+fn hysteresis_sweep_draws_up_and_down_on_one_colour_scale() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/hysteresis_up_down.toml");
+    let f = gearsweep::sweep::SweepFile::load(&file, &[]).unwrap();
+    let by_dir = |d: &str| {
+        f.maps
+            .iter()
+            .find(|m| m.metric == "dte_pp_um" && m.filters.contains(&("direction".into(), d.into())))
+            .unwrap()
+            .color_range
+    };
+    let (up, down) = (by_dir("up"), by_dir("down"));
+    assert_eq!(up, down);
+    assert!(up.min.is_some() && up.max.is_some(), "both ends fixed: {up:?}");
+}
+
+#[test]
+fn where_accepts_a_value_as_printed_and_says_which_swept_value_it_took() {
+    let dir = tempfile::tempdir().unwrap();
+    let amps = [0.31622776601683794, 3.1622776601683795];
+    let mut s = String::from("speed_ratio,backlash_um,ste_amplitude_um,dte_pp_um\n");
+    for (k, a) in amps.iter().enumerate() {
+        for x in [0.5, 1.0] {
+            for y in [10.0, 20.0] {
+                let _ = writeln!(s, "{x},{y},{a},{}", k + 1);
+            }
+        }
+    }
+    let (p, _) = table_of(dir.path(), "results.csv", &s);
+    let out = dir.path().join("m.csv");
+    let run = |value: &str| {
+        let filter = format!("ste_amplitude_um={value}");
+        gearsweep(&[
+            "map",
+            p.to_str().unwrap(),
+            "--x",
+            "speed_ratio",
+            "--y",
+            "backlash_um",
+            "--metric",
+            "dte_pp_um",
+            "--where",
+            &filter,
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    // As printed to 5 digits: the nearest swept value, and stderr says which.
+    let o = run("0.31623");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("took the nearest, ste_amplitude_um = 0.31622776601683794"),
+        "{err}"
+    );
+    let (_, _, cells) = read_matrix(&out);
+    assert_eq!(cells[&(0, 0)], "1");
+    // The exact value: no note.
+    let o = run("3.1622776601683795");
+    assert!(o.status.success());
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("nearest"));
+    let (_, _, cells) = read_matrix(&out);
+    assert_eq!(cells[&(0, 0)], "2");
+    // Nothing near: refused with the values there are.
+    let o = run("0.5");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("no row matches this filter")
+            && err.contains("0.31622776601683794, 3.1622776601683795"),
+        "{err}"
+    );
+}
