@@ -647,7 +647,13 @@ fn nearly_equal_axis_values_that_the_sweep_keeps_apart_are_not_merged() {
         "speed_ratio,backlash_um,dte_pp_um\n0.5,0.1,1\n0.5,0.100000000001,2\n1,0.1,3\n1,0.100000000001,4\n",
     );
     let out = dir.path().join("m.csv");
-    draw_map(&t, &MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um"), &out, None).unwrap();
+    draw_map(
+        &t,
+        &MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um"),
+        &out,
+        None,
+    )
+    .unwrap();
     assert_eq!(
         std::fs::read_to_string(&out).unwrap(),
         "backlash_um\\speed_ratio,0.5,1\n0.1,1,3\n0.100000000001,2,4\n"
@@ -659,9 +665,14 @@ fn nearly_equal_axis_values_that_the_sweep_keeps_apart_are_not_merged() {
         "l.csv",
         "speed_ratio,backlash_um,load_n_per_mm,dte_pp_um\n0.5,10,100,1\n0.5,10,100.0000000001,2\n",
     );
-    let e = draw_map(&t, &MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um"), &out, None)
-        .unwrap_err()
-        .to_string();
+    let e = draw_map(
+        &t,
+        &MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um"),
+        &out,
+        None,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         e.contains("`load_n_per_mm` (100, 100.0000000001)"),
         "the varying input is named: {e}"
@@ -689,7 +700,13 @@ fn list_axes_spanning_decades_are_drawn_log_or_categorical_with_ticks_at_the_swe
     }
     let (_, t) = table_of(dir.path(), "r.csv", &s);
     let out = dir.path().join("log.svg");
-    draw_map(&t, &MapSpec::new("load_n_per_mm", "backlash_um", "band"), &out, None).unwrap();
+    draw_map(
+        &t,
+        &MapSpec::new("load_n_per_mm", "backlash_um", "band"),
+        &out,
+        None,
+    )
+    .unwrap();
     let svg = std::fs::read_to_string(&out).unwrap();
     let rows = row_rects(&svg);
     assert_eq!(rows.len(), backlash.len(), "{rows:?}");
@@ -714,7 +731,13 @@ fn list_axes_spanning_decades_are_drawn_log_or_categorical_with_ticks_at_the_swe
     }
     let (_, t) = table_of(dir.path(), "c.csv", &s);
     let out = dir.path().join("cat.svg");
-    draw_map(&t, &MapSpec::new("load_n_per_mm", "ste_amplitude_um", "band"), &out, None).unwrap();
+    draw_map(
+        &t,
+        &MapSpec::new("load_n_per_mm", "ste_amplitude_um", "band"),
+        &out,
+        None,
+    )
+    .unwrap();
     let svg = std::fs::read_to_string(&out).unwrap();
     let heights: Vec<i32> = row_rects(&svg).iter().map(|r| r.1).collect();
     assert_eq!(heights.len(), 4, "{heights:?}");
@@ -752,20 +775,30 @@ fn a_fixed_colour_range_puts_the_up_and_down_maps_on_one_scale() {
         let (rows, svg) = colours(&spec, &format!("{d}.svg"));
         // Top row first (y = 20), then y = 10: colours of the shared 0..40 scale.
         assert_eq!(rows, vec![hex(v(top / 40.0)), hex(v(0.25))], "{d}");
-        assert!(svg.contains("colour scale 0 to 40"), "{d}: the subtitle says so");
-        assert!(svg.contains("\n40\n") && svg.contains("\n0\n"), "{d}: the bar spans 0..40");
+        assert!(
+            svg.contains("colour scale 0 to 40"),
+            "{d}: the subtitle says so"
+        );
+        assert!(
+            svg.contains("\n40\n") && svg.contains("\n0\n"),
+            "{d}: the bar spans 0..40"
+        );
     }
     // Without it, each map spans its own data.
     let (rows, _) = colours(&base.clone().filter("direction", "up"), "free.svg");
     assert_eq!(rows, vec![hex(v(1.0)), hex(v(0.0))]);
     // Values beyond a fixed end are counted in the subtitle.
     let (_, svg) = colours(
-        &base.clone().filter("direction", "down").color_range(0.0, 25.0),
+        &base
+            .clone()
+            .filter("direction", "down")
+            .color_range(0.0, 25.0),
         "beyond.svg",
     );
     assert!(svg.contains("3 cells beyond it"), "three cells of 30 > 25");
     // A categorical metric has no colour scale to fix.
-    let mut s = String::from("speed_ratio,backlash_um,regime\n0.5,10,no_impact\n1,10,single_sided\n");
+    let mut s =
+        String::from("speed_ratio,backlash_um,regime\n0.5,10,no_impact\n1,10,single_sided\n");
     s.push_str("0.5,20,no_impact\n1,20,no_impact\n");
     let (_, tc) = table_of(dir.path(), "c.csv", &s);
     let e = draw_map(
@@ -786,13 +819,18 @@ fn hysteresis_sweep_draws_up_and_down_on_one_colour_scale() {
     let by_dir = |d: &str| {
         f.maps
             .iter()
-            .find(|m| m.metric == "dte_pp_um" && m.filters.contains(&("direction".into(), d.into())))
+            .find(|m| {
+                m.metric == "dte_pp_um" && m.filters.contains(&("direction".into(), d.into()))
+            })
             .unwrap()
             .color_range
     };
     let (up, down) = (by_dir("up"), by_dir("down"));
     assert_eq!(up, down);
-    assert!(up.min.is_some() && up.max.is_some(), "both ends fixed: {up:?}");
+    assert!(
+        up.min.is_some() && up.max.is_some(),
+        "both ends fixed: {up:?}"
+    );
 }
 
 #[test]

@@ -168,7 +168,9 @@ mod tests {
         assert_eq!(PlotFormat::of(Path::new("a.PNG")), Some(PlotFormat::Png));
         assert_eq!(PlotFormat::of(Path::new("a.svg")), Some(PlotFormat::Svg));
         assert_eq!(PlotFormat::of(Path::new("a.jpg")), None);
-        let e = plot_format("--plot", Path::new("a")).unwrap_err().to_string();
+        let e = plot_format("--plot", Path::new("a"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("--plot") && e.contains(".png or .svg"), "{e}");
     }
 

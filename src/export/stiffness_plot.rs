@@ -1,8 +1,8 @@
 //! The seed paper's Fig. 4/5: individual tooth-pair stiffness and the total mesh stiffness
 //! along the path of contact A→E, with A, B, D, E marked. PNG or SVG by file extension.
 
-pub use super::figure::{plot_format, PlotFormat};
 use super::figure::{self, DrawResult, Figure, FONT_FAMILY};
+pub use super::figure::{plot_format, PlotFormat};
 use crate::error::Result;
 use crate::geometry::PairGeometry;
 use crate::stiffness::MeshStiffnessTable;

@@ -161,9 +161,7 @@ impl MapAxis {
         match &self.kind {
             AxisKind::Linear => (v - self.lo) / (self.hi - self.lo),
             AxisKind::Log => (v.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln()),
-            AxisKind::Categorical(values) => {
-                categorical_position(values, v) / values.len() as f64
-            }
+            AxisKind::Categorical(values) => categorical_position(values, v) / values.len() as f64,
         }
     }
 }

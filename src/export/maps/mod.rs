@@ -325,7 +325,11 @@ fn subtitle(spec: &MapSpec, grid: &Grid, cells: &[Cell], color: (f64, f64), hyst
             .iter()
             .filter(|c| matches!(c, Cell::Num(v) if *v < color.0 || *v > color.1))
             .count();
-        let mut s = format!("colour scale {} to {}", fmt_tick(color.0), fmt_tick(color.1));
+        let mut s = format!(
+            "colour scale {} to {}",
+            fmt_tick(color.0),
+            fmt_tick(color.1)
+        );
         if beyond > 0 {
             s.push_str(&format!(" ({beyond} cells beyond it drawn at its ends)"));
         }

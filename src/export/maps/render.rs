@@ -259,9 +259,7 @@ where
     area.draw(&Text::new(
         m.metric_label.clone(),
         (20, TOP as i32),
-        (FONT_FAMILY, 16, FontStyle::Bold)
-            .into_font()
-            .color(&BLACK),
+        (FONT_FAMILY, 16, FontStyle::Bold).into_font().color(&BLACK),
     ))?;
     for (i, c) in m.categories.iter().enumerate() {
         swatch(area, 20, TOP as i32 + 30 + 28 * i as i32, c.color, &c.label)?;
@@ -284,7 +282,11 @@ where
     }
     let font = (FONT_FAMILY, 15).into_font().color(&BLACK);
     area.draw(&Text::new("resonance lines:", (52, yy), font.clone()))?;
-    area.draw(&Text::new("f_mesh = f_n, f_n/2, f_n/3", (52, yy + 20), font))?;
+    area.draw(&Text::new(
+        "f_mesh = f_n, f_n/2, f_n/3",
+        (52, yy + 20),
+        font,
+    ))?;
     Ok(())
 }
 

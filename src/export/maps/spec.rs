@@ -286,17 +286,17 @@ fn filter_cell(field: &str, v: toml::Value) -> Result<String> {
 /// unknown key (the first not in [`MAP_KEYS`]), a missing one, or the key whose value is wrong.
 fn toml_error(field: &str, table: &toml::Table, e: &toml::de::Error) -> Error {
     let known: Vec<&str> = MAP_KEYS.split(", ").collect();
-    if let Some((k, v)) = table
-        .iter()
-        .find(|(k, _)| !known.contains(&k.as_str()))
-    {
+    if let Some((k, v)) = table.iter().find(|(k, _)| !known.contains(&k.as_str())) {
         return Error::input(
             format!("{field}.{k}"),
             v,
             format!("unknown map key (expected {MAP_KEYS})"),
         );
     }
-    if let Some(k) = ["x", "y", "metric"].iter().find(|k| !table.contains_key(**k)) {
+    if let Some(k) = ["x", "y", "metric"]
+        .iter()
+        .find(|k| !table.contains_key(**k))
+    {
         return Error::input(
             format!("{field}.{k}"),
             "(missing)",
@@ -314,7 +314,11 @@ fn toml_error(field: &str, table: &toml::Table, e: &toml::de::Error) -> Error {
             return Error::input(format!("{field}.{k}"), v, err.message().trim().to_string());
         }
     }
-    Error::input(field, toml::Value::Table(table.clone()), e.message().trim().to_string())
+    Error::input(
+        field,
+        toml::Value::Table(table.clone()),
+        e.message().trim().to_string(),
+    )
 }
 
 #[cfg(test)]
@@ -367,16 +371,33 @@ mod tests {
         for (tail, field, want) in [
             ("colour = 1\n", "output.map[0].colour", "unknown map key"),
             ("name = 3\n", "output.map[0].name", "column name"),
-            ("color_max = \"high\"\n", "output.map[0].color_max", "must be a number"),
-            ("color_min = 2\ncolor_max = 1\n", "output.map[0].color_max", "greater"),
+            (
+                "color_max = \"high\"\n",
+                "output.map[0].color_max",
+                "must be a number",
+            ),
+            (
+                "color_min = 2\ncolor_max = 1\n",
+                "output.map[0].color_max",
+                "greater",
+            ),
             ("where = 3\n", "output.map[0].where", "table"),
-            ("where = { a = [1] }\n", "output.map[0].where.a", "number or string"),
+            (
+                "where = { a = [1] }\n",
+                "output.map[0].where.a",
+                "number or string",
+            ),
         ] {
             let e = parse(&format!("{head}{tail}")).unwrap_err().to_string();
             assert!(e.contains(field) && e.contains(want), "{tail:?}: {e}");
         }
-        let e = parse("[[output.map]]\nx = \"a\"\ny = \"b\"\n").unwrap_err().to_string();
-        assert!(e.contains("output.map[0].metric") && e.contains("required"), "{e}");
+        let e = parse("[[output.map]]\nx = \"a\"\ny = \"b\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("output.map[0].metric") && e.contains("required"),
+            "{e}"
+        );
         let e = parse("[output]\nplot = 1\n").unwrap_err().to_string();
         assert!(e.contains("output.plot"), "{e}");
         let e = parse("[output]\nmap = 1\n").unwrap_err().to_string();
