@@ -3,6 +3,7 @@
 use super::figure::{self, contact_color, DrawResult, Figure, FONT_FAMILY};
 use crate::error::Result;
 use crate::model::layout::contact;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -52,6 +53,8 @@ impl Figure for DtePlot<'_> {
     }
 }
 
+type DteChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 fn render<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     title: &str,
@@ -63,23 +66,7 @@ where
 {
     root.fill(&WHITE)?;
     let t_max = pts.last().map_or(1.0, |p| p.t_ms).max(1e-9);
-    // The data and x_d = 0; the back-flank line −δ only when the response comes near it
-    // (a 20 µm backlash would otherwise squash a 1 µm response into a line).
-    let (dlo, dhi) = pts.iter().fold((0.0f64, 0.0f64), |(lo, hi), p| {
-        (lo.min(p.dte_um), hi.max(p.dte_um))
-    });
-    let show_back = -backlash_um >= dlo - (dhi - dlo);
-    let (mut lo, mut hi) = (
-        if show_back {
-            dlo.min(-backlash_um)
-        } else {
-            dlo
-        },
-        dhi,
-    );
-    let pad = 0.05 * (hi - lo).max(1e-3);
-    lo -= pad;
-    hi += pad;
+    let (lo, hi, show_back) = y_range(pts, backlash_um);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, (FONT_FAMILY, 22))
         .margin(15)
@@ -93,6 +80,56 @@ where
         .label_style((FONT_FAMILY, 15))
         .axis_desc_style((FONT_FAMILY, 17))
         .draw()?;
+    draw_flank_lines(&mut chart, t_max, backlash_um, show_back)?;
+    for (state, name) in [
+        (contact::DRIVE, "contact (i)"),
+        (contact::SEPARATED, "separation (ii)"),
+        (contact::BACK, "back-side impact (iii)"),
+    ] {
+        draw_contact_runs(&mut chart, pts, state, name)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT_FAMILY, 15))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// The y range: the data and x_d = 0, padded 5 %; the back-flank line −δ only when the response
+/// comes near it (a 20 µm backlash would otherwise squash a 1 µm response into a line).
+/// Returns (lo, hi, whether −δ is shown).
+fn y_range(pts: &[DtePoint], backlash_um: f64) -> (f64, f64, bool) {
+    let (dlo, dhi) = pts.iter().fold((0.0f64, 0.0f64), |(lo, hi), p| {
+        (lo.min(p.dte_um), hi.max(p.dte_um))
+    });
+    let show_back = -backlash_um >= dlo - (dhi - dlo);
+    let (lo, hi) = (
+        if show_back {
+            dlo.min(-backlash_um)
+        } else {
+            dlo
+        },
+        dhi,
+    );
+    let pad = 0.05 * (hi - lo).max(1e-3);
+    (lo - pad, hi + pad, show_back)
+}
+
+/// x_d = 0 and x_d = −δ as grey lines with legend entries (−δ only in the legend when it is off
+/// the plot).
+fn draw_flank_lines<DB: DrawingBackend>(
+    chart: &mut DteChart<'_, DB>,
+    t_max: f64,
+    backlash_um: f64,
+    show_back: bool,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
     let back_label = if show_back {
         "x_d = −δ: back-flank contact below".to_string()
     } else {
@@ -124,44 +161,45 @@ where
             .label(label)
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.mix(0.5)));
     }
-    for (state, name) in [
-        (contact::DRIVE, "contact (i)"),
-        (contact::SEPARATED, "separation (ii)"),
-        (contact::BACK, "back-side impact (iii)"),
-    ] {
-        let col = contact_color(state);
-        // Consecutive runs of this state as polylines (each run starts at the previous point).
-        let mut segs: Vec<Vec<(f64, f64)>> = Vec::new();
-        let mut open = false;
-        for w in pts.windows(2) {
-            if w[1].contact == state {
-                if !open {
-                    segs.push(vec![(w[0].t_ms, w[0].dte_um)]);
-                    open = true;
-                }
-                segs.last_mut().expect("run").push((w[1].t_ms, w[1].dte_um));
-            } else {
-                open = false;
-            }
-        }
-        let mut first = true;
-        for s in segs {
-            let series = chart.draw_series(LineSeries::new(s, col.stroke_width(2)))?;
-            if first {
-                series.label(name).legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3))
-                });
-                first = false;
-            }
+    Ok(())
+}
+
+/// The response where it is in contact state `state`, in its colour, one legend entry.
+fn draw_contact_runs<DB: DrawingBackend>(
+    chart: &mut DteChart<'_, DB>,
+    pts: &[DtePoint],
+    state: u32,
+    name: &str,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let col = contact_color(state);
+    for (k, run) in contact_runs(pts, state).into_iter().enumerate() {
+        let series = chart.draw_series(LineSeries::new(run, col.stroke_width(2)))?;
+        if k == 0 {
+            series
+                .label(name)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3)));
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT_FAMILY, 15))
-        .draw()?;
-    root.present()?;
     Ok(())
+}
+
+/// Consecutive runs of `state` as polylines (each run starts at the previous point).
+fn contact_runs(pts: &[DtePoint], state: u32) -> Vec<Vec<(f64, f64)>> {
+    let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut open = false;
+    for w in pts.windows(2) {
+        if w[1].contact == state {
+            if !open {
+                runs.push(vec![(w[0].t_ms, w[0].dte_um)]);
+                open = true;
+            }
+            runs.last_mut().expect("run").push((w[1].t_ms, w[1].dte_um));
+        } else {
+            open = false;
+        }
+    }
+    runs
 }

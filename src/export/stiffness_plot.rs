@@ -6,6 +6,7 @@ pub use super::figure::{plot_format, PlotFormat};
 use crate::error::Result;
 use crate::geometry::PairGeometry;
 use crate::stiffness::MeshStiffnessTable;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -96,6 +97,8 @@ impl Figure for StiffnessPlot<'_> {
     }
 }
 
+type StiffnessChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 fn render<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     geom: &PairGeometry,
@@ -105,18 +108,10 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let c = curves(geom, table);
-    let l = geom.line_of_action;
-    let ae = l.length() * 1e3;
-    let kmax = table.max() * 1e-6;
-    let ymax = (kmax * 1.18 / 50.0).ceil() * 50.0;
-    let s = &geom.spec;
-    let title = format!(
-        "Mesh stiffness over one engagement: z = {}/{}, m = {} mm, x = {}/{}, b = {} mm, ε_α = {:.3}",
-        s.teeth[0], s.teeth[1], s.module_mm, s.profile_shift[0], s.profile_shift[1], s.face_width_mm, geom.contact_ratio
-    );
+    let ae = geom.line_of_action.length() * 1e3;
+    let ymax = (table.max() * 1e-6 * 1.18 / 50.0).ceil() * 50.0;
     let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FONT_FAMILY, 22))
+        .caption(title(geom), (FONT_FAMILY, 22))
         .margin(18)
         .x_label_area_size(55)
         .y_label_area_size(70)
@@ -131,16 +126,59 @@ where
         .axis_desc_style((FONT_FAMILY, 18))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
+    draw_double_contact_zones(&mut chart, geom, ymax)?;
+    draw_curves(&mut chart, &curves(geom, table), table.mean() * 1e-6, ae)?;
+    draw_points_of_contact(&mut chart, geom, ymax)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font((FONT_FAMILY, 16))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
 
-    // Double-contact zones shaded.
+fn title(geom: &PairGeometry) -> String {
+    let s = &geom.spec;
+    format!(
+        "Mesh stiffness over one engagement: z = {}/{}, m = {} mm, x = {}/{}, b = {} mm, ε_α = {:.3}",
+        s.teeth[0], s.teeth[1], s.module_mm, s.profile_shift[0], s.profile_shift[1], s.face_width_mm, geom.contact_ratio
+    )
+}
+
+/// The double-contact zones A–B and D–E, shaded.
+fn draw_double_contact_zones<DB: DrawingBackend>(
+    chart: &mut StiffnessChart<'_, DB>,
+    geom: &PairGeometry,
+    ymax: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let l = geom.line_of_action;
     let shade = RGBColor(225, 235, 250).filled();
     let ab = (l.b - l.a) * 1e3;
     let ad = (l.d - l.a) * 1e3;
+    let ae = l.length() * 1e3;
     chart.draw_series([
         Rectangle::new([(0.0, 0.0), (ab, ymax)], shade),
         Rectangle::new([(ad, 0.0), (ae, ymax)], shade),
     ])?;
+    Ok(())
+}
 
+/// One pair, the pairs before and after it, the total and its mean k_m, with legend entries.
+fn draw_curves<DB: DrawingBackend>(
+    chart: &mut StiffnessChart<'_, DB>,
+    c: &Curves,
+    km: f64,
+    ae: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
     let blue = RGBColor(31, 90, 180);
     let grey = RGBColor(130, 130, 130);
     chart
@@ -170,7 +208,6 @@ where
         .legend(|(x, y)| {
             PathElement::new([(x, y), (x + 24, y)], RGBColor(200, 30, 30).stroke_width(2))
         });
-    let km = table.mean() * 1e-6;
     chart
         .draw_series(DashedLineSeries::new(
             [(0.0, km), (ae, km)],
@@ -180,8 +217,20 @@ where
         ))?
         .label(format!("mean k_m = {km:.1} N/µm"))
         .legend(|(x, y)| PathElement::new([(x, y), (x + 24, y)], BLACK.stroke_width(1)));
+    Ok(())
+}
 
-    // A, B, C, D, E markers.
+/// The A, B, C, D, E markers (C, the pitch point, in grey).
+fn draw_points_of_contact<DB: DrawingBackend>(
+    chart: &mut StiffnessChart<'_, DB>,
+    geom: &PairGeometry,
+    ymax: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let l = geom.line_of_action;
+    let ae = l.length() * 1e3;
     for (name, pos) in [("A", l.a), ("B", l.b), ("C", l.c), ("D", l.d), ("E", l.e)] {
         let x = (pos - l.a) * 1e3;
         let col = if name == "C" {
@@ -201,13 +250,5 @@ where
             (FONT_FAMILY, 20).into_font().color(&col),
         )])?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font((FONT_FAMILY, 16))
-        .draw()?;
-    root.present()?;
     Ok(())
 }
