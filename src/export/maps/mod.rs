@@ -9,7 +9,7 @@
 //! Positive values over at least a decade that are not evenly spaced (a log range, or a list such
 //! as `[0.1, 0.2, 0.5, 1, 2, 5, 20]`) are drawn on a log scale (geometric midpoints); values
 //! spanning decades from zero or below, one equal cell each; both with ticks at the swept values
-//! when there are few ([`axis`]).
+//! when there are few (module `axis`).
 //!
 //! # Selecting rows
 //! `filters` (`COL=VALUE`, CLI `--where`) keep the rows whose column equals the value. A number on
@@ -42,10 +42,10 @@
 //! varies along the other axis (e.g. several pairs), the line is a staircase.
 //!
 //! # Stages
-//! [`table`] reads the CSV column by column; [`grid`] filters the rows, places them in cells,
-//! checks conflicts and computes the cell values; [`categories`] and [`labels`] name and colour
-//! them; [`resonance`] places the lines; [`axis`] and [`render`] draw. [`spec`] is what a map is
-//! asked to be, and its `[[output.map]]` TOML form.
+//! `table` reads the CSV column by column; [`grid`] filters the rows, places them in cells,
+//! checks conflicts and computes the cell values; `categories` and [`labels`] name and colour
+//! them; `resonance` places the lines; `axis` and `render` draw. [`spec`] is what a map is asked
+//! to be, and its `[[output.map]]` TOML form.
 
 mod axis;
 mod categories;
