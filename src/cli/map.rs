@@ -38,7 +38,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         y: args.y,
         metric: args.metric,
         filters,
-        name: None,
+        ..MapSpec::default()
     };
     if !args.results.is_file() {
         return Err(gearsweep::Error::input(
@@ -50,7 +50,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     check_out(&args.results, &args.out)?;
     let table = ResultsTable::read(&args.results)?;
-    maps::draw_map(&table, &spec, &args.out, None)?;
+    for note in maps::draw_map(&table, &spec, &args.out, None)? {
+        eprintln!("note: {note}");
+    }
     println!("wrote {}", args.out.display());
     Ok(())
 }

@@ -1,38 +1,15 @@
 //! The seed paper's Fig. 4/5: individual tooth-pair stiffness and the total mesh stiffness
 //! along the path of contact A→E, with A, B, D, E marked. PNG or SVG by file extension.
 
-use crate::error::{Error, Result};
+use super::figure::{self, DrawResult, Figure, FONT_FAMILY};
+pub use super::figure::{plot_format, PlotFormat};
+use crate::error::Result;
 use crate::geometry::PairGeometry;
 use crate::stiffness::MeshStiffnessTable;
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
-
-/// Output format chosen from the path's extension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PlotFormat {
-    /// `.png`
-    Png,
-    /// `.svg`
-    Svg,
-}
-
-/// The format for `path`, or an input error naming `field` if the extension is neither png nor svg.
-pub fn plot_format(field: &str, path: &Path) -> Result<PlotFormat> {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("png") => Ok(PlotFormat::Png),
-        Some("svg") => Ok(PlotFormat::Svg),
-        _ => Err(Error::input(
-            field,
-            path.display(),
-            "the plot file must end in .png or .svg",
-        )),
-    }
-}
 
 /// Curves of the figure, in mm and N/µm along s ∈ \[0, AE\] from A.
 struct Curves {
@@ -95,30 +72,35 @@ pub fn draw_stiffness_plot(
     table: &MeshStiffnessTable,
 ) -> Result<()> {
     let format = plot_format("--plot", path)?;
-    super::fonts::register();
-    crate::io::write_atomic_with(path, |tmp| {
-        let size = (1100, 650);
-        let res = match format {
-            PlotFormat::Png => render(
-                BitMapBackend::new(tmp, size).into_drawing_area(),
-                geom,
-                table,
-            ),
-            PlotFormat::Svg => render(SVGBackend::new(tmp, size).into_drawing_area(), geom, table),
-        };
-        res.map_err(|e| {
-            Error::Other(format!(
-                "{}: drawing the stiffness plot failed: {e}",
-                path.display()
-            ))
-        })
-    })
+    figure::save(path, format, &StiffnessPlot { geom, table })
 }
 
-type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
+struct StiffnessPlot<'a> {
+    geom: &'a PairGeometry,
+    table: &'a MeshStiffnessTable,
+}
+
+impl Figure for StiffnessPlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1100, 650)
+    }
+
+    fn what(&self) -> &str {
+        "stiffness plot"
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        render(root, self.geom, self.table)
+    }
+}
+
+type StiffnessChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 fn render<DB: DrawingBackend>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
+    root: DrawingArea<DB, Shift>,
     geom: &PairGeometry,
     table: &MeshStiffnessTable,
 ) -> DrawResult
@@ -126,18 +108,10 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let c = curves(geom, table);
-    let l = geom.line_of_action;
-    let ae = l.length() * 1e3;
-    let kmax = table.max() * 1e-6;
-    let ymax = (kmax * 1.18 / 50.0).ceil() * 50.0;
-    let s = &geom.spec;
-    let title = format!(
-        "Mesh stiffness over one engagement: z = {}/{}, m = {} mm, x = {}/{}, b = {} mm, ε_α = {:.3}",
-        s.teeth[0], s.teeth[1], s.module_mm, s.profile_shift[0], s.profile_shift[1], s.face_width_mm, geom.contact_ratio
-    );
+    let ae = geom.line_of_action.length() * 1e3;
+    let ymax = (table.max() * 1e-6 * 1.18 / 50.0).ceil() * 50.0;
     let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
+        .caption(title(geom), (FONT_FAMILY, 22))
         .margin(18)
         .x_label_area_size(55)
         .y_label_area_size(70)
@@ -148,20 +122,63 @@ where
         .y_desc("stiffness [N/µm]")
         .x_label_formatter(&|v| format!("{v:.0}"))
         .y_label_formatter(&|v| format!("{v:.0}"))
-        .label_style(("sans-serif", 16))
-        .axis_desc_style(("sans-serif", 18))
+        .label_style((FONT_FAMILY, 16))
+        .axis_desc_style((FONT_FAMILY, 18))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
+    draw_double_contact_zones(&mut chart, geom, ymax)?;
+    draw_curves(&mut chart, &curves(geom, table), table.mean() * 1e-6, ae)?;
+    draw_points_of_contact(&mut chart, geom, ymax)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font((FONT_FAMILY, 16))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
 
-    // Double-contact zones shaded.
+fn title(geom: &PairGeometry) -> String {
+    let s = &geom.spec;
+    format!(
+        "Mesh stiffness over one engagement: z = {}/{}, m = {} mm, x = {}/{}, b = {} mm, ε_α = {:.3}",
+        s.teeth[0], s.teeth[1], s.module_mm, s.profile_shift[0], s.profile_shift[1], s.face_width_mm, geom.contact_ratio
+    )
+}
+
+/// The double-contact zones A–B and D–E, shaded.
+fn draw_double_contact_zones<DB: DrawingBackend>(
+    chart: &mut StiffnessChart<'_, DB>,
+    geom: &PairGeometry,
+    ymax: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let l = geom.line_of_action;
     let shade = RGBColor(225, 235, 250).filled();
     let ab = (l.b - l.a) * 1e3;
     let ad = (l.d - l.a) * 1e3;
+    let ae = l.length() * 1e3;
     chart.draw_series([
         Rectangle::new([(0.0, 0.0), (ab, ymax)], shade),
         Rectangle::new([(ad, 0.0), (ae, ymax)], shade),
     ])?;
+    Ok(())
+}
 
+/// One pair, the pairs before and after it, the total and its mean k_m, with legend entries.
+fn draw_curves<DB: DrawingBackend>(
+    chart: &mut StiffnessChart<'_, DB>,
+    c: &Curves,
+    km: f64,
+    ae: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
     let blue = RGBColor(31, 90, 180);
     let grey = RGBColor(130, 130, 130);
     chart
@@ -191,7 +208,6 @@ where
         .legend(|(x, y)| {
             PathElement::new([(x, y), (x + 24, y)], RGBColor(200, 30, 30).stroke_width(2))
         });
-    let km = table.mean() * 1e-6;
     chart
         .draw_series(DashedLineSeries::new(
             [(0.0, km), (ae, km)],
@@ -201,8 +217,20 @@ where
         ))?
         .label(format!("mean k_m = {km:.1} N/µm"))
         .legend(|(x, y)| PathElement::new([(x, y), (x + 24, y)], BLACK.stroke_width(1)));
+    Ok(())
+}
 
-    // A, B, C, D, E markers.
+/// The A, B, C, D, E markers (C, the pitch point, in grey).
+fn draw_points_of_contact<DB: DrawingBackend>(
+    chart: &mut StiffnessChart<'_, DB>,
+    geom: &PairGeometry,
+    ymax: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let l = geom.line_of_action;
+    let ae = l.length() * 1e3;
     for (name, pos) in [("A", l.a), ("B", l.b), ("C", l.c), ("D", l.d), ("E", l.e)] {
         let x = (pos - l.a) * 1e3;
         let col = if name == "C" {
@@ -219,16 +247,8 @@ where
         chart.draw_series([Text::new(
             name.to_string(),
             (x - 0.008 * ae, ymax * 0.985),
-            ("sans-serif", 20).into_font().color(&col),
+            (FONT_FAMILY, 20).into_font().color(&col),
         )])?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 16))
-        .draw()?;
-    root.present()?;
     Ok(())
 }
