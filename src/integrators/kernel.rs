@@ -79,8 +79,18 @@ fn accel<T: Real, const S: usize, const W: usize>(
     node: &[T],
     p: &BlockParams<T, W>,
 ) -> [T; W] {
-    let f = tooth_force::<T, S, W>(q, node, p);
-    std::array::from_fn(|l| p.a[l] * (p.f[l] - f[l]) - p.b[l] * v[l])
+    // The force sum and the acceleration in one loop over the lanes (vectorises best).
+    let c = node[NODE_COS];
+    let mut out = [T::ZERO; W];
+    for l in 0..W {
+        let base = q[l] + p.ste[l] * c;
+        let mut f = T::ZERO;
+        for j in 0..S {
+            f += node[NODE_KAPPA + j] * backlash(base + node[NODE_GAP + j], p.d[l]);
+        }
+        out[l] = p.a[l] * (p.f[l] - f) - p.b[l] * v[l];
+    }
+    out
 }
 
 /// Elastic tooth force Σ κ_j g(u_j) \[µm of k_m deflection\] and contact state at one node
@@ -238,6 +248,32 @@ pub fn diverged<T: Real>(q: T, v: T) -> bool {
     !(q.is_finite2() & v.is_finite2()) | !((q.abs2() < big) & (v.abs2() < big * T::from_f64(1e3)))
 }
 
+/// Flags the lanes whose state left the physical range (per mesh cycle; kept out of line so
+/// the step loops keep their registers).
+#[inline(never)]
+fn flag_diverged<T: Real, const W: usize>(lanes: &mut [LaneState<T>], q: &[T; W], v: &[T; W]) {
+    for l in 0..W {
+        if diverged(q[l], v[l]) {
+            lanes[l].status = status::DIVERGED;
+        }
+    }
+}
+
+/// [`end_cycle`] for every lane of a block, resetting the cycle sums (out of line, as above).
+#[inline(never)]
+fn end_cycles<T: Real, const W: usize>(
+    lanes: &mut [LaneState<T>],
+    q: &[T; W],
+    cyc_sum: &mut [T; W],
+    cyc_sumsq: &mut [T; W],
+) {
+    for l in 0..W {
+        end_cycle(&mut lanes[l], q[l], cyc_sum[l], cyc_sumsq[l]);
+        cyc_sum[l] = T::ZERO;
+        cyc_sumsq[l] = T::ZERO;
+    }
+}
+
 /// Initial state of a lane (before any step).
 pub fn initial_state<T: Real>(p: &LaneParams<T>) -> LaneState<T> {
     LaneState {
@@ -284,11 +320,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         k += seg;
         if ph == m {
             ph = 0;
-            for l in 0..W {
-                if diverged(q[l], v[l]) {
-                    lanes[l].status = status::DIVERGED;
-                }
-            }
+            flag_diverged(lanes, &q, &v);
         }
     }
 
@@ -344,14 +376,8 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         k += seg;
         if ph == m {
             ph = 0;
-            for l in 0..W {
-                end_cycle(&mut lanes[l], q[l], cyc_sum[l], cyc_sumsq[l]);
-                cyc_sum[l] = T::ZERO;
-                cyc_sumsq[l] = T::ZERO;
-                if diverged(q[l], v[l]) {
-                    lanes[l].status = status::DIVERGED;
-                }
-            }
+            end_cycles(lanes, &q, &mut cyc_sum, &mut cyc_sumsq);
+            flag_diverged(lanes, &q, &v);
         }
     }
     for l in 0..W {
