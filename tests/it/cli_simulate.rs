@@ -182,7 +182,11 @@ fn bad_inputs_name_the_field_value_and_rule() {
 }
 
 #[test]
-fn paper_case_runs() {
+fn paper_case_fig06_is_quasi_static() {
+    // Fig. 6: GP1 at ω1 = 50 rad/s, Ω = f_mesh/f_n ≈ 0.03: far below resonance, so after the
+    // start-up impacts die out the mean DTE is the quasi-static transmission error
+    // mean over the cycle of F_n/k(φ), computed here from the stiffness command's table
+    // (an independent path: no integration).
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let case = root.join("sweeps/paper/fig06.toml");
     let out = gearsweep(&["simulate", case.to_str().unwrap(), "--json"]);
@@ -193,12 +197,36 @@ fn paper_case_runs() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!((v["natural_frequency_hz"].as_f64().unwrap() - 4419.0).abs() < 1e-6);
-    // ω1 = 50 rad/s, z1 = 18: f_mesh = 18·50/2π.
+    let dir = tempfile::tempdir().unwrap();
+    let table = dir.path().join("k.csv");
+    let pair = root.join("sweeps/pairs/gp1.toml");
+    let o = gearsweep(&[
+        "stiffness",
+        pair.to_str().unwrap(),
+        "--table",
+        table.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut r = csv::Reader::from_path(&table).unwrap();
+    let col = r
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "total_n_per_um")
+        .unwrap();
+    let f_n = 10.0 * 12.0; // F_n/b = 10 N/mm, b = 12 mm
+    let te: Vec<f64> = r
+        .records()
+        .map(|x| f_n / x.unwrap()[col].parse::<f64>().unwrap())
+        .collect();
+    let quasi_static = te.iter().sum::<f64>() / te.len() as f64;
+    let mean = v["dte_mean_um"].as_f64().unwrap();
     assert!(
-        (v["mesh_frequency_hz"].as_f64().unwrap() - 18.0 * 50.0 / (2.0 * std::f64::consts::PI))
-            .abs()
-            < 1e-9
+        (mean - quasi_static).abs() / quasi_static < 5e-3,
+        "mean DTE {mean} µm vs quasi-static mean F_n/k = {quasi_static} µm"
     );
+    assert_eq!(v["regime"], "no_impact", "the start-up impacts have died out");
+    assert_eq!(v["period"], 1, "a steady mesh-periodic response");
 }
 
 #[test]
