@@ -2,8 +2,10 @@
 // The host prepends it to shaders/rk4.wgsl; `cargo test` checks shaders/layout.wgsl
 // against it (regenerate: GEARSWEEP_BLESS=1 cargo test layout_wgsl).
 
-// Poincaré samples kept per lane (periods 1..=MAX_PERIOD).
+// Periods 1..=MAX_PERIOD are detected from the Poincaré ring.
 const MAX_PERIOD: u32 = 16u;
+// Poincaré samples kept per lane (ring length).
+const POINCARE_RING: u32 = 64u;
 // Contact code: drive-flank contact (case i).
 const DRIVE: u32 = 0u;
 // Contact code: separation (case ii).
@@ -57,8 +59,11 @@ struct LaneState {
     min_um: f32,
     max_um: f32,
     max_force: f32,
-    ring: array<f32, 16>,
+    ring: array<f32, 64>,
     maxdiff: array<f32, 16>,
+    fourier: array<f32, 10>,
+    fourier_c: array<f32, 10>,
+    cyc_fourier: array<f32, 10>,
     n_separated: u32,
     n_back: u32,
     n_impacts: u32,
@@ -67,19 +72,21 @@ struct LaneState {
     status: u32,
 }
 
-// One table node: κ_j of the slots, their unloaded gaps e_j [µm], cos 2πφ.
+// One table node: κ_j of the slots, their unloaded gaps e_j [µm], cos 2πφ, and t: the
+// half-order phasor of step ends (node 2j: cos(πj/M), node 2j − 1: sin(πj/M)).
 struct Node {
     k: vec3<f32>,
     e: vec3<f32>,
     c: f32,
+    t: f32,
 }
 
 // A node from its two vec4s (layout.rs NODE_KAPPA, NODE_GAP, NODE_COS).
 fn unpack_node(lo: vec4<f32>, hi: vec4<f32>) -> Node {
-    return Node(vec3<f32>(lo[0], lo[1], lo[2]), vec3<f32>(lo[3], hi[0], hi[1]), hi[2]);
+    return Node(vec3<f32>(lo[0], lo[1], lo[2]), vec3<f32>(lo[3], hi[0], hi[1]), hi[2], hi[3]);
 }
 
 // A node whose float i is `f(i)` (subgroup loads: float i lives in invocation i).
 fn node_from_floats(f: array<f32, 8>) -> Node {
-    return Node(vec3<f32>(f[0], f[1], f[2]), vec3<f32>(f[3], f[4], f[5]), f[6]);
+    return Node(vec3<f32>(f[0], f[1], f[2]), vec3<f32>(f[3], f[4], f[5]), f[6], f[7]);
 }

@@ -7,8 +7,8 @@
 //
 // `src/integrators/kernel.rs::advance` has this file's structure (with W lanes per block): the
 // same node indexing and stage nodes, backlash law, observe, segmented stepping to cycle ends,
-// force reuse on recorded steps, record window, blocked + Kahan sums, Poincaré ring and
-// divergence rule; a test compares the f32 CPU engine with this kernel on lavapipe.
+// force reuse on recorded steps, record window, blocked + Kahan sums, running Fourier sums
+// (orders 0.5..4, phasors from the nodes' pad floats), Poincaré ring and divergence rule; a test compares the f32 CPU engine with this kernel on lavapipe.
 // Struct layouts come from `src/model/layout.rs` through the generated prelude.
 //
 // Equation (mesh-period time τ, q = x_d in µm, ' = d/dτ):
@@ -178,9 +178,61 @@ fn kahan_add(sum: f32, comp: f32, x: f32) -> vec2<f32> {
     return vec2<f32>(t, (t - sum) - y);
 }
 
+// The running Fourier sums of one mesh cycle at the orders 0.5, 1, 2, 3, 4 (layout.rs
+// SPECTRUM_ORDERS): (Σ x cos, Σ x sin) per order, the half order without its cycle sign.
+struct Fourier {
+    h: vec2<f32>,
+    o1: vec2<f32>,
+    o2: vec2<f32>,
+    o3: vec2<f32>,
+    o4: vec2<f32>,
+}
+
+// Adds x times the phasors of the step ending at phase j/M (kernel.rs `order_phasors`), from the
+// exact half-order phasor (c, s) = (cos πj/M, sin πj/M): the integer orders are its powers.
+fn fourier_add(f: Fourier, x: f32, c: f32, s: f32) -> Fourier {
+    let c1 = c * c - s * s;
+    let s1 = 2.0 * c * s;
+    let c2 = c1 * c1 - s1 * s1;
+    let s2 = 2.0 * c1 * s1;
+    let c3 = c1 * c2 - s1 * s2;
+    let s3 = c1 * s2 + s1 * c2;
+    let c4 = c2 * c2 - s2 * s2;
+    let s4 = 2.0 * c2 * s2;
+    return Fourier(
+        f.h + x * vec2<f32>(c, s),
+        f.o1 + x * vec2<f32>(c1, s1),
+        f.o2 + x * vec2<f32>(c2, s2),
+        f.o3 + x * vec2<f32>(c3, s3),
+        f.o4 + x * vec2<f32>(c4, s4),
+    );
+}
+
+fn fourier_zero() -> Fourier {
+    return Fourier(vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0));
+}
+
+fn fourier_load(i: u32) -> Fourier {
+    let c = states[i].cyc_fourier;
+    return Fourier(vec2<f32>(c[0], c[1]), vec2<f32>(c[2], c[3]), vec2<f32>(c[4], c[5]),
+        vec2<f32>(c[6], c[7]), vec2<f32>(c[8], c[9]));
+}
+
+fn fourier_store(i: u32, f: Fourier) {
+    states[i].cyc_fourier = array<f32, 10>(f.h.x, f.h.y, f.o1.x, f.o1.y, f.o2.x, f.o2.y,
+        f.o3.x, f.o3.y, f.o4.x, f.o4.y);
+}
+
+// Kahan-folds cycle sum x into Fourier total r of lane i.
+fn fourier_fold(i: u32, r: u32, x: f32) {
+    let t = kahan_add(states[i].fourier[r], states[i].fourier_c[r], x);
+    states[i].fourier[r] = t.x;
+    states[i].fourier_c[r] = t.y;
+}
+
 // End of a mesh cycle inside the record window (kernel.rs `end_cycle`): fold the cycle sums into
 // the totals and take a Poincaré sample. Touches global memory once per mesh cycle.
-fn end_cycle(i: u32, q: f32, cyc_sum: f32, cyc_sumsq: f32) {
+fn end_cycle(i: u32, q: f32, cyc_sum: f32, cyc_sumsq: f32, cf: Fourier) {
     let s1 = kahan_add(states[i].sum, states[i].sum_c, cyc_sum);
     states[i].sum = s1.x;
     states[i].sum_c = s1.y;
@@ -188,13 +240,25 @@ fn end_cycle(i: u32, q: f32, cyc_sum: f32, cyc_sumsq: f32) {
     states[i].sumsq = s2.x;
     states[i].sumsq_c = s2.y;
     let pc = states[i].poincare;
+    // Cycle n = pc − 1 of the window: the half order's phasor carries (−1)^n.
+    let sign = select(1.0, -1.0, (pc % 2u) == 0u);
+    fourier_fold(i, 0u, sign * cf.h.x);
+    fourier_fold(i, 1u, sign * cf.h.y);
+    fourier_fold(i, 2u, cf.o1.x);
+    fourier_fold(i, 3u, cf.o1.y);
+    fourier_fold(i, 4u, cf.o2.x);
+    fourier_fold(i, 5u, cf.o2.y);
+    fourier_fold(i, 6u, cf.o3.x);
+    fourier_fold(i, 7u, cf.o3.y);
+    fourier_fold(i, 8u, cf.o4.x);
+    fourier_fold(i, 9u, cf.o4.y);
     for (var p = 1u; p <= MAX_PERIOD; p++) {
         if (pc >= p) {
-            let d = abs(q - states[i].ring[(pc - p) % MAX_PERIOD]);
+            let d = abs(q - states[i].ring[(pc - p) % POINCARE_RING]);
             states[i].maxdiff[p - 1u] = max(states[i].maxdiff[p - 1u], d);
         }
     }
-    states[i].ring[pc % MAX_PERIOD] = q;
+    states[i].ring[pc % POINCARE_RING] = q;
     states[i].poincare = pc + 1u;
 }
 
@@ -225,6 +289,7 @@ fn integrate(first: u32, i: u32, lane: u32) {
     var shift = states[i].shift;
     var cyc_sum = states[i].cyc_sum;
     var cyc_sumsq = states[i].cyc_sumsq;
+    var cyc_f = fourier_load(i);
     var mn = states[i].min_um;
     var mx = states[i].max_um;
     var mf = states[i].max_force;
@@ -276,9 +341,14 @@ fn integrate(first: u32, i: u32, lane: u32) {
         n_sep = 0u;
         n_back = 0u;
         n_imp = 0u;
+        cyc_f = fourier_zero();
+        // The ring is not cleared: only its last `poincare` entries are ever read.
         for (var r = 0u; r < MAX_PERIOD; r++) {
-            states[i].ring[r] = 0.0;
             states[i].maxdiff[r] = 0.0;
+        }
+        for (var r = 0u; r < 10u; r++) {
+            states[i].fourier[r] = 0.0;
+            states[i].fourier_c[r] = 0.0;
         }
         states[i].ring[0] = s.q;
         states[i].poincare = 1u;
@@ -300,6 +370,7 @@ fn integrate(first: u32, i: u32, lane: u32) {
             let x = s.q - shift;
             cyc_sum += x;
             cyc_sumsq += x * x;
+            cyc_f = fourier_add(cyc_f, x, nd2.t, nd1.t);
             mn = min(mn, s.q);
             mx = max(mx, s.q);
             mf = max(mf, o.force);
@@ -313,9 +384,10 @@ fn integrate(first: u32, i: u32, lane: u32) {
         k += seg;
         if (ph == m) {
             ph = 0u;
-            end_cycle(i, s.q, cyc_sum, cyc_sumsq);
+            end_cycle(i, s.q, cyc_sum, cyc_sumsq, cyc_f);
             cyc_sum = 0.0;
             cyc_sumsq = 0.0;
+            cyc_f = fourier_zero();
             if (diverged(s.q, s.v)) {
                 status = STATUS_DIVERGED;
             }
@@ -327,6 +399,7 @@ fn integrate(first: u32, i: u32, lane: u32) {
     states[i].shift = shift;
     states[i].cyc_sum = cyc_sum;
     states[i].cyc_sumsq = cyc_sumsq;
+    fourier_store(i, cyc_f);
     states[i].min_um = mn;
     states[i].max_um = mx;
     states[i].max_force = mf;

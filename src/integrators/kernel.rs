@@ -17,8 +17,8 @@
 
 use super::real::Real;
 use crate::model::layout::{
-    contact, status, LaneParams, LaneState, DIVERGED_UM, MAX_PERIOD, NODE_COS, NODE_GAP,
-    NODE_KAPPA, NODE_STRIDE,
+    contact, status, LaneParams, LaneState, DIVERGED_UM, FOURIER_SUMS, MAX_PERIOD, NODE_COS,
+    NODE_GAP, NODE_KAPPA, NODE_STRIDE, NODE_TRIG, POINCARE_RING,
 };
 
 /// The backlash law g(u) for total backlash δ ≥ 0, branch-free.
@@ -206,26 +206,59 @@ pub fn begin_window<T: Real>(s: &mut LaneState<T>, q: T, force: T, state: u32) {
     s.n_separated = 0;
     s.n_back = 0;
     s.n_impacts = 0;
-    s.ring = [T::ZERO; MAX_PERIOD];
+    // The ring is not cleared: only its last `poincare` entries are ever read.
     s.maxdiff = [T::ZERO; MAX_PERIOD];
+    s.fourier = [T::ZERO; FOURIER_SUMS];
+    s.fourier_c = [T::ZERO; FOURIER_SUMS];
+    s.cyc_fourier = [T::ZERO; FOURIER_SUMS];
     s.ring[0] = q;
     s.poincare = 1;
+}
+
+/// The phasors (cos, sin)(2πkτ) of the step ending at phase j/M, for the orders
+/// k = 0.5, 1, 2, 3, 4 (`SPECTRUM_ORDERS`), without the half order's cycle sign, from the
+/// exact half-order phasor (c, s) = (cos πj/M, sin πj/M) read from the step's end and mid
+/// nodes: the integer orders are its powers (shader `order_phasors`).
+#[inline(always)]
+pub fn order_phasors<T: Real>(c: T, s: T) -> [T; FOURIER_SUMS] {
+    let two = T::from_f64(2.0);
+    let (c1, s1) = (c * c - s * s, two * c * s);
+    let (c2, s2) = (c1 * c1 - s1 * s1, two * c1 * s1);
+    let (c3, s3) = (c1 * c2 - s1 * s2, c1 * s2 + s1 * c2);
+    let (c4, s4) = (c2 * c2 - s2 * s2, two * c2 * s2);
+    [c, s, c1, s1, c2, s2, c3, s3, c4, s4]
 }
 
 /// End of a mesh cycle inside the record window (shader `end_cycle`): fold the cycle sums into
 /// the totals and take a Poincaré sample.
 #[inline(always)]
-pub fn end_cycle<T: Real>(s: &mut LaneState<T>, q: T, cyc_sum: T, cyc_sumsq: T) {
+pub fn end_cycle<T: Real>(
+    s: &mut LaneState<T>,
+    q: T,
+    cyc_sum: T,
+    cyc_sumsq: T,
+    cyc_fourier: &[T; FOURIER_SUMS],
+) {
     kahan_add(&mut s.sum, &mut s.sum_c, cyc_sum);
     kahan_add(&mut s.sumsq, &mut s.sumsq_c, cyc_sumsq);
     let pc = s.poincare as usize;
+    // Cycle n = pc − 1 of the window: the half order's phasor carries (−1)^n.
+    let sign = if pc % 2 == 0 { -T::ONE } else { T::ONE };
+    for i in 0..FOURIER_SUMS {
+        let x = if i < 2 {
+            sign * cyc_fourier[i]
+        } else {
+            cyc_fourier[i]
+        };
+        kahan_add(&mut s.fourier[i], &mut s.fourier_c[i], x);
+    }
     for p in 1..=MAX_PERIOD {
         if pc >= p {
-            let d = (q - s.ring[(pc - p) % MAX_PERIOD]).abs2();
+            let d = (q - s.ring[(pc - p) % POINCARE_RING]).abs2();
             s.maxdiff[p - 1] = s.maxdiff[p - 1].max2(d);
         }
     }
-    s.ring[pc % MAX_PERIOD] = q;
+    s.ring[pc % POINCARE_RING] = q;
     s.poincare += 1;
 }
 
@@ -317,6 +350,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
     let mut n_imp: [u32; W] = std::array::from_fn(|l| lanes[l].n_impacts);
     let mut prev: [u32; W] = std::array::from_fn(|l| lanes[l].contact);
     let shift: [T; W] = std::array::from_fn(|l| lanes[l].shift);
+    let mut cyc_f: [[T; FOURIER_SUMS]; W] = std::array::from_fn(|l| lanes[l].cyc_fourier);
     let mut f_now = tooth_force::<T, S, W>(&q, node(table, 2 * ph as usize), &p);
     while k < k_end {
         let seg = (k_end - k).min(m - ph);
@@ -326,10 +360,14 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
             ph += 1;
             let (f, st) = observe::<T, S, W>(&q, nodes[2], &p);
             f_now = f;
+            let z = order_phasors(nodes[2][NODE_TRIG], nodes[1][NODE_TRIG]);
             for l in 0..W {
                 let x = q[l] - shift[l];
                 cyc_sum[l] += x;
                 cyc_sumsq[l] += x * x;
+                for i in 0..FOURIER_SUMS {
+                    cyc_f[l][i] += x * z[i];
+                }
                 mn[l] = mn[l].min2(q[l]);
                 mx[l] = mx[l].max2(q[l]);
                 mf[l] = mf[l].max2(f[l]);
@@ -345,9 +383,10 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         if ph == m {
             ph = 0;
             for l in 0..W {
-                end_cycle(&mut lanes[l], q[l], cyc_sum[l], cyc_sumsq[l]);
+                end_cycle(&mut lanes[l], q[l], cyc_sum[l], cyc_sumsq[l], &cyc_f[l]);
                 cyc_sum[l] = T::ZERO;
                 cyc_sumsq[l] = T::ZERO;
+                cyc_f[l] = [T::ZERO; FOURIER_SUMS];
                 if diverged(q[l], v[l]) {
                     lanes[l].status = status::DIVERGED;
                 }
@@ -358,6 +397,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         let s = &mut lanes[l];
         (s.q, s.v) = (q[l], v[l]);
         (s.cyc_sum, s.cyc_sumsq) = (cyc_sum[l], cyc_sumsq[l]);
+        s.cyc_fourier = cyc_f[l];
         (s.min_um, s.max_um, s.max_force) = (mn[l], mx[l], mf[l]);
         (s.n_separated, s.n_back, s.n_impacts, s.contact) =
             (n_sep[l], n_back[l], n_imp[l], prev[l]);

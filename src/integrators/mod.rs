@@ -8,7 +8,7 @@ pub mod kernel;
 pub mod real;
 
 use crate::error::Result;
-use crate::model::layout::{LaneParams, LaneState, NODE_STRIDE};
+use crate::model::layout::{LaneParams, LaneState, NODE_STRIDE, NODE_TRIG};
 use crate::model::{NodeTable, Schedule};
 use std::sync::atomic::AtomicBool;
 
@@ -44,12 +44,21 @@ impl Batch {
     }
 
     /// The kernel form of tables `range` in scalar `T`: each table followed by a copy of its
-    /// node 0 (the one table layout of both engines).
+    /// node 0 (the one table layout of both engines), with every node's pad float
+    /// ([`NODE_TRIG`]) set to the half-order phasor of step ends: node 2j holds cos(πj/M),
+    /// node 2j − 1 holds sin(πj/M), evaluated in f64 from the integer j (exact phases, then
+    /// one rounding to `T`).
     pub fn kernel_tables<T: real::Real>(&self, range: std::ops::Range<usize>) -> Vec<T> {
+        let m = self.schedule.steps_per_mesh as usize;
+        let trig = half_order_phasors(self.schedule.steps_per_mesh);
         let mut out = Vec::with_capacity(range.len() * self.kernel_table_len());
         for t in &self.tables[range] {
+            let at = out.len();
             out.extend(t.data.iter().map(|&x| T::from_f64(x)));
             out.extend(t.data[..NODE_STRIDE].iter().map(|&x| T::from_f64(x)));
+            for (n, &v) in trig.iter().enumerate().take(2 * m + 1) {
+                out[at + n * NODE_STRIDE + NODE_TRIG] = T::from_f64(v);
+            }
         }
         out
     }
@@ -58,6 +67,30 @@ impl Batch {
     pub fn lane_steps(&self) -> u64 {
         self.lanes.len() as u64 * self.schedule.total_steps()
     }
+}
+
+/// The pad values of a kernel table's 2M + 1 nodes (see [`Batch::kernel_tables`]): node 2j
+/// cos(πj/M), node 2j − 1 sin(πj/M). The argument is reduced to the first octant before the
+/// f64 evaluation, so the values are correctly rounded to f32 in practice.
+pub fn half_order_phasors(steps_per_mesh: u32) -> Vec<f64> {
+    let m = steps_per_mesh as u64;
+    // cos(πj/M) and sin(πj/M) for j in 0..=M with exact symmetric reduction.
+    let cs = |j: u64| -> (f64, f64) {
+        // θ = πj/M ∈ [0, π]; use sin/cos of the smaller of θ and π − θ.
+        let (jj, neg_cos) = if 2 * j > m { (m - j, true) } else { (j, false) };
+        let th = std::f64::consts::PI * jj as f64 / m as f64;
+        let (s, c) = th.sin_cos();
+        (if neg_cos { -c } else { c }, s)
+    };
+    (0..=2 * m)
+        .map(|n| {
+            if n % 2 == 0 {
+                cs(n / 2).0
+            } else {
+                cs(n.div_ceil(2)).1
+            }
+        })
+        .collect()
 }
 
 /// Progress and cancellation shared with a running engine.

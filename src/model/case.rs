@@ -63,12 +63,18 @@ impl Case {
 
     /// Metrics of a final state of this case's lane.
     pub fn metrics(&self, s: &LaneState<f64>) -> Metrics {
-        finalize(
+        let mut m = finalize(
             s,
             &self.lane(),
             &self.schedule,
             self.point.mesh_frequency_hz(&self.pair),
             self.pair.natural_frequency_hz(),
-        )
+        );
+        m.set_operating(
+            self.point.pinion_speed_rad_s(&self.pair),
+            &self.pair,
+            self.point.normal_load_n(&self.pair),
+        );
+        m
     }
 }

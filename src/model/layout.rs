@@ -15,7 +15,20 @@ use bytemuck::{Pod, Zeroable};
 /// Number of Poincaré samples kept per lane for period detection (periods 1..=16).
 pub const MAX_PERIOD: usize = 16;
 
-/// Floats per stiffness-table node: `[κ0, κ1, κ2, e0, e1, e2, cos 2πφ, 0]` (two vec4 on the GPU).
+/// Poincaré samples x_d (at mesh phase 0) kept per lane: the ring that period detection reads
+/// (its last [`MAX_PERIOD`] + 1 entries) and that `integration.poincare_samples` (≤ this) reports.
+pub const POINCARE_RING: usize = 64;
+const _: () = assert!(POINCARE_RING > MAX_PERIOD);
+
+/// Mesh orders of the running Fourier sums of x_d (the `dte_amp_order*_um` columns).
+pub const SPECTRUM_ORDERS: [f64; 5] = [0.5, 1.0, 2.0, 3.0, 4.0];
+/// Fourier sums per lane: (Σ x cos 2πkτ, Σ x sin 2πkτ) for each order of [`SPECTRUM_ORDERS`].
+pub const FOURIER_SUMS: usize = 2 * SPECTRUM_ORDERS.len();
+
+/// Floats per stiffness-table node: `[κ0, κ1, κ2, e0, e1, e2, cos 2πφ, t]` (two vec4 on the GPU),
+/// where the pad float `t` carries the exact half-order phasor of step ends: node 2j holds
+/// cos(πj/M) and node 2j − 1 holds sin(πj/M) (written by the kernel-table builder, so the
+/// step ending at phase j/M reads both from the nodes it loads anyway).
 pub const NODE_STRIDE: usize = 8;
 
 /// Index in a node of slot 0's relative stiffness κ_0 (slots 1, 2 follow).
@@ -24,10 +37,12 @@ pub const NODE_KAPPA: usize = 0;
 pub const NODE_GAP: usize = 3;
 /// Index in a node of cos 2πφ (the harmonic STE's phase factor).
 pub const NODE_COS: usize = 6;
+/// Index in a node of the half-order phasor value (cos(πj/M) in node 2j, sin(πj/M) in 2j − 1).
+pub const NODE_TRIG: usize = 7;
 /// Tooth-pair slots a node holds.
 pub const MAX_SLOTS: usize = 3;
 const _: () = assert!(NODE_GAP >= NODE_KAPPA + MAX_SLOTS && NODE_COS >= NODE_GAP + MAX_SLOTS);
-const _: () = assert!(NODE_COS < NODE_STRIDE && NODE_STRIDE % 4 == 0);
+const _: () = assert!(NODE_COS < NODE_TRIG && NODE_TRIG < NODE_STRIDE && NODE_STRIDE % 4 == 0);
 
 /// Nodes the kernels read per table: 2M + 1 (node 2M repeats node 0, so a step's end node
 /// never wraps inside the step loop).
@@ -177,7 +192,7 @@ pub struct LaneParams<T> {
 shared_struct! {
 /// Per-lane integration state and on-the-fly metric accumulators (kept between chunks).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LaneState<T> {
     /// x_d \[µm\].
     pub q: T,
@@ -203,10 +218,18 @@ pub struct LaneState<T> {
     pub max_um: T,
     /// Maximum elastic tooth force Σ κ_j g(·) in the window \[µm of k_m deflection\].
     pub max_force: T,
-    /// Last Poincaré samples x_d (ring buffer, index `poincare % MAX_PERIOD`).
-    pub ring: [T; MAX_PERIOD],
+    /// Last Poincaré samples x_d (ring buffer, index `poincare % POINCARE_RING`).
+    pub ring: [T; POINCARE_RING],
     /// max_n |P_n − P_{n−p}| for p = 1..=16.
     pub maxdiff: [T; MAX_PERIOD],
+    /// Σ (x_d − shift)·(cos, sin)(2πkτ) over completed mesh cycles, k = SPECTRUM_ORDERS
+    /// (pairs; τ in mesh cycles from the record start), Kahan-compensated with `fourier_c`.
+    pub fourier: [T; FOURIER_SUMS],
+    /// Kahan compensation of `fourier`.
+    pub fourier_c: [T; FOURIER_SUMS],
+    /// The same sums in the current mesh cycle, with the half order's cycle sign (−1)^n left
+    /// out (applied when the cycle is folded).
+    pub cyc_fourier: [T; FOURIER_SUMS],
     /// Steps in separation (case ii) in the window.
     pub n_separated: u32,
     /// Steps in back-flank contact (case iii) in the window.
@@ -305,7 +328,12 @@ pub fn wgsl_prelude(uniform_table_vec4s: u32) -> String {
     s += &u(
         "MAX_PERIOD",
         MAX_PERIOD as u64,
-        "Poincaré samples kept per lane (periods 1..=MAX_PERIOD).",
+        "Periods 1..=MAX_PERIOD are detected from the Poincaré ring.",
+    );
+    s += &u(
+        "POINCARE_RING",
+        POINCARE_RING as u64,
+        "Poincaré samples kept per lane (ring length).",
     );
     s += &u(
         "DRIVE",
@@ -353,31 +381,34 @@ pub fn wgsl_prelude(uniform_table_vec4s: u32) -> String {
     }
     // The node unpacking: component i of a node is float i of its two vec4s.
     let c = |i: usize| format!("{}[{}]", if i < 4 { "lo" } else { "hi" }, i % 4);
-    s += "// One table node: κ_j of the slots, their unloaded gaps e_j [µm], cos 2πφ.\n\
-          struct Node {\n    k: vec3<f32>,\n    e: vec3<f32>,\n    c: f32,\n}\n\n";
+    s += "// One table node: κ_j of the slots, their unloaded gaps e_j [µm], cos 2πφ, and t: the\n\
+          // half-order phasor of step ends (node 2j: cos(πj/M), node 2j − 1: sin(πj/M)).\n\
+          struct Node {\n    k: vec3<f32>,\n    e: vec3<f32>,\n    c: f32,\n    t: f32,\n}\n\n";
     s += &format!(
         "// A node from its two vec4s (layout.rs NODE_KAPPA, NODE_GAP, NODE_COS).\n\
          fn unpack_node(lo: vec4<f32>, hi: vec4<f32>) -> Node {{\n    \
-         return Node(vec3<f32>({}, {}, {}), vec3<f32>({}, {}, {}), {});\n}}\n\n",
+         return Node(vec3<f32>({}, {}, {}), vec3<f32>({}, {}, {}), {}, {});\n}}\n\n",
         c(NODE_KAPPA),
         c(NODE_KAPPA + 1),
         c(NODE_KAPPA + 2),
         c(NODE_GAP),
         c(NODE_GAP + 1),
         c(NODE_GAP + 2),
-        c(NODE_COS)
+        c(NODE_COS),
+        c(NODE_TRIG)
     );
     s += &format!(
         "// A node whose float i is `f(i)` (subgroup loads: float i lives in invocation i).\n\
          fn node_from_floats(f: array<f32, {NODE_STRIDE}>) -> Node {{\n    \
-         return Node(vec3<f32>(f[{}], f[{}], f[{}]), vec3<f32>(f[{}], f[{}], f[{}]), f[{}]);\n}}\n",
+         return Node(vec3<f32>(f[{}], f[{}], f[{}]), vec3<f32>(f[{}], f[{}], f[{}]), f[{}], f[{}]);\n}}\n",
         NODE_KAPPA,
         NODE_KAPPA + 1,
         NODE_KAPPA + 2,
         NODE_GAP,
         NODE_GAP + 1,
         NODE_GAP + 2,
-        NODE_COS
+        NODE_COS,
+        NODE_TRIG
     );
     s
 }
@@ -445,6 +476,37 @@ impl LaneParams<f64> {
     }
 }
 
+impl<T: Copy + Default> Default for LaneState<T> {
+    fn default() -> Self {
+        let z = T::default();
+        LaneState {
+            q: z,
+            v: z,
+            shift: z,
+            sum: z,
+            sum_c: z,
+            sumsq: z,
+            sumsq_c: z,
+            cyc_sum: z,
+            cyc_sumsq: z,
+            min_um: z,
+            max_um: z,
+            max_force: z,
+            ring: [z; POINCARE_RING],
+            maxdiff: [z; MAX_PERIOD],
+            fourier: [z; FOURIER_SUMS],
+            fourier_c: [z; FOURIER_SUMS],
+            cyc_fourier: [z; FOURIER_SUMS],
+            n_separated: 0,
+            n_back: 0,
+            n_impacts: 0,
+            contact: 0,
+            poincare: 0,
+            status: 0,
+        }
+    }
+}
+
 impl<T: Copy> LaneState<T> {
     /// The same state in another scalar type (`f` converts each scalar field).
     pub fn map<U>(&self, f: impl Fn(T) -> U) -> LaneState<U> {
@@ -463,6 +525,9 @@ impl<T: Copy> LaneState<T> {
             max_force: f(self.max_force),
             ring: self.ring.map(&f),
             maxdiff: self.maxdiff.map(&f),
+            fourier: self.fourier.map(&f),
+            fourier_c: self.fourier_c.map(&f),
+            cyc_fourier: self.cyc_fourier.map(&f),
             n_separated: self.n_separated,
             n_back: self.n_back,
             n_impacts: self.n_impacts,
@@ -516,7 +581,7 @@ mod tests {
         // The f64 instantiations have the same members in the same order, also unpadded.
         assert_eq!(
             std::mem::size_of::<LaneState<f64>>(),
-            (12 + 2 * MAX_PERIOD) * 8 + 6 * 4
+            (12 + POINCARE_RING + MAX_PERIOD + 3 * FOURIER_SUMS) * 8 + 6 * 4
         );
         assert_eq!(std::mem::size_of::<LaneParams<f64>>(), 7 * 8 + 2 * 4);
     }

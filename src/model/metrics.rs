@@ -2,7 +2,8 @@
 //! that the integrators keep on the fly (no trajectory is stored).
 
 use super::columns::{Cell, ColumnInfo, ColumnKind};
-use super::layout::{status, LaneParams, LaneState, MAX_PERIOD};
+use super::iso_kv::{IsoKv, SPEED_RANGE_NAMES};
+use super::layout::{status, LaneParams, LaneState, MAX_PERIOD, POINCARE_RING, SPECTRUM_ORDERS};
 use super::schedule::Schedule;
 use serde::{Deserialize, Serialize};
 
@@ -73,6 +74,17 @@ pub struct Metrics {
     pub speed_ratio: f64,
     /// False when the lane diverged (its other numbers are then meaningless).
     pub converged: bool,
+    /// Single-sided amplitudes of x_d at the mesh orders 0.5, 1, 2, 3, 4 \[µm\] (running
+    /// Fourier sums over the record window).
+    pub dte_amp_order_um: [f64; 5],
+    /// Pinion speed \[min⁻¹\] (NaN until [`Metrics::set_operating`]).
+    pub pinion_speed_rpm: f64,
+    /// Pitch-line velocity at the pinion's reference circle \[m/s\].
+    pub pitch_line_velocity_m_s: f64,
+    /// Dynamic factor × F_n \[N\].
+    pub max_tooth_force_n: f64,
+    /// ISO 6336-1 Method B K_v (with an `[iso6336]` table).
+    pub iso6336: Option<IsoKv>,
 }
 
 /// One metric column: its description, whether it describes the response (empty/null when the
@@ -240,6 +252,91 @@ pub const METRICS: &[MetricColumn] = &[
         response: false,
         read: |m| Cell::Bool(m.converged),
     },
+    num(
+        "dte_amp_order0p5_um",
+        "DTE amplitude at mesh order 0.5 [µm]",
+        "single-sided amplitude √(a²+b²) of x_d at half the mesh frequency (running Fourier sums over the record window's steps)",
+        |m| Cell::Num(m.dte_amp_order_um[0]),
+    ),
+    num(
+        "dte_amp_order1_um",
+        "DTE amplitude at mesh order 1 [µm]",
+        "single-sided amplitude of x_d at the mesh frequency",
+        |m| Cell::Num(m.dte_amp_order_um[1]),
+    ),
+    num(
+        "dte_amp_order2_um",
+        "DTE amplitude at mesh order 2 [µm]",
+        "single-sided amplitude of x_d at twice the mesh frequency",
+        |m| Cell::Num(m.dte_amp_order_um[2]),
+    ),
+    num(
+        "dte_amp_order3_um",
+        "DTE amplitude at mesh order 3 [µm]",
+        "single-sided amplitude of x_d at three times the mesh frequency",
+        |m| Cell::Num(m.dte_amp_order_um[3]),
+    ),
+    num(
+        "dte_amp_order4_um",
+        "DTE amplitude at mesh order 4 [µm]",
+        "single-sided amplitude of x_d at four times the mesh frequency",
+        |m| Cell::Num(m.dte_amp_order_um[4]),
+    ),
+    MetricColumn {
+        response: false,
+        ..num(
+            "pinion_speed_rpm",
+            "pinion speed n₁ [min⁻¹]",
+            "pinion speed n₁ = 60 ω₁/2π",
+            |m| Cell::Num(m.pinion_speed_rpm),
+        )
+    },
+    MetricColumn {
+        response: false,
+        ..num(
+            "pitch_line_velocity_m_s",
+            "pitch-line velocity v [m/s]",
+            "pitch-line velocity ω₁·d₁/2 at the pinion's reference circle",
+            |m| Cell::Num(m.pitch_line_velocity_m_s),
+        )
+    },
+    num(
+        "max_tooth_force_n",
+        "maximum tooth force [N]",
+        "dynamic factor × F_n: the largest elastic tooth force along the line of action",
+        |m| Cell::Num(m.max_tooth_force_n),
+    ),
+    MetricColumn {
+        response: false,
+        ..num(
+            "kv_iso6336",
+            "ISO 6336-1 K_v (Method B)",
+            "ISO 6336-1:2006 Method B dynamic factor K_v of the point (needs an `[iso6336]` table; empty otherwise)",
+            |m| m.iso6336.map_or(Cell::Empty, |i| Cell::Num(i.kv)),
+        )
+    },
+    MetricColumn {
+        response: false,
+        ..num(
+            "iso6336_resonance_ratio",
+            "ISO resonance ratio N = n₁/n_E1",
+            "ISO 6336-1 resonance ratio N = n₁/n_E1 (c_γα and m_red of ISO; differs from Ω, see docs/model.md)",
+            |m| m.iso6336.map_or(Cell::Empty, |i| Cell::Num(i.resonance_ratio)),
+        )
+    },
+    MetricColumn {
+        info: ColumnInfo {
+            name: "iso6336_speed_range",
+            label: "ISO 6336-1 speed range",
+            kind: ColumnKind::Categorical(SPEED_RANGE_NAMES),
+            doc: "`subcritical`, `main_resonance`, `intermediate` or `supercritical` (ISO 6336-1 Method B)",
+        },
+        response: false,
+        read: |m| {
+            m.iso6336
+                .map_or(Cell::Empty, |i| Cell::Text(i.range.as_str().to_string()))
+        },
+    },
 ];
 
 /// The metric column named `name`.
@@ -328,6 +425,45 @@ pub fn finalize(
         natural_frequency_hz,
         speed_ratio: mesh_frequency_hz / natural_frequency_hz,
         converged,
+        dte_amp_order_um: std::array::from_fn(|i| {
+            2.0 / n * s.fourier[2 * i].hypot(s.fourier[2 * i + 1])
+        }),
+        pinion_speed_rpm: f64::NAN,
+        pitch_line_velocity_m_s: f64::NAN,
+        max_tooth_force_n: f64::NAN,
+        iso6336: None,
+    }
+}
+
+const _: () = assert!(SPECTRUM_ORDERS.len() == 5);
+
+/// Default of `integration.poincare_samples`.
+pub const DEFAULT_POINCARE_SAMPLES: usize = 32;
+/// Largest `integration.poincare_samples` (the ring length).
+pub const MAX_POINCARE_SAMPLES: usize = POINCARE_RING;
+
+/// The last `count` (≤ [`MAX_POINCARE_SAMPLES`]) Poincaré samples x_d \[µm\] of a lane's record
+/// window, oldest first (fewer when the window had fewer mesh-cycle starts).
+pub fn poincare_samples(s: &LaneState<f64>, count: usize) -> Vec<f64> {
+    let pc = s.poincare as usize;
+    let n = count.min(POINCARE_RING).min(pc);
+    (pc - n..pc).map(|i| s.ring[i % POINCARE_RING]).collect()
+}
+
+impl Metrics {
+    /// Fills the columns that need the operating point: pinion speed, pitch-line velocity,
+    /// the maximum tooth force and ISO 6336-1 K_v (when the pair has `[iso6336]`).
+    pub fn set_operating(
+        &mut self,
+        pinion_speed_rad_s: f64,
+        pair: &super::PairModel,
+        normal_load_n: f64,
+    ) {
+        let rpm = pinion_speed_rad_s * 60.0 / (2.0 * std::f64::consts::PI);
+        self.pinion_speed_rpm = rpm;
+        self.pitch_line_velocity_m_s = pinion_speed_rad_s * pair.geometry.reference_radius_m[0];
+        self.max_tooth_force_n = self.dynamic_factor * normal_load_n;
+        self.iso6336 = pair.iso6336.map(|i| i.kv(rpm, normal_load_n));
     }
 }
 

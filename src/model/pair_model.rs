@@ -77,6 +77,8 @@ pub struct PairModel {
     pub mean_stiffness_n_per_m: f64,
     /// m_e and f_n.
     pub mass: MassResolution,
+    /// ISO 6336-1 Method B inputs (`[iso6336]` of the case), for the `kv_iso6336` columns.
+    pub iso6336: Option<super::iso_kv::IsoPair>,
     /// Optional tabulated STE.
     pub ste: Option<SteTable>,
 }
@@ -148,6 +150,12 @@ impl PairModel {
             Some(rel) => Some(SteTable::read_csv(&case.resolve_path(rel))?),
             None => None,
         };
+        let iso6336 = case
+            .spec
+            .iso6336
+            .as_ref()
+            .map(|i| super::iso_kv::IsoPair::new(i, &geometry, material))
+            .transpose()?;
         Ok(Self {
             geometry,
             material: material.clone(),
@@ -156,6 +164,7 @@ impl PairModel {
             mean_stiffness_n_per_m: k_m,
             mass,
             ste,
+            iso6336,
         })
     }
 

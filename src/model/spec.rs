@@ -34,6 +34,9 @@ pub struct CaseSpec {
     /// Which mesh-stiffness model drives the dynamics.
     #[serde(default)]
     pub stiffness: StiffnessSpec,
+    /// ISO 6336-1 Method B inputs for the `kv_iso6336` columns (none: those cells are empty).
+    #[serde(default)]
+    pub iso6336: Option<super::iso_kv::Iso6336Spec>,
 }
 
 /// `pair = "pairs/gp1.toml"` or an inline `[pair]` table.

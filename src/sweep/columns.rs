@@ -133,6 +133,11 @@ impl ResultRow {
             f_mesh,
             combo.pair.natural_frequency_hz(),
         );
+        m.set_operating(
+            op.pinion_speed_rad_s(&combo.pair),
+            &combo.pair,
+            op.normal_load_n(&combo.pair),
+        );
         let idx = plan.indices(point);
         let mut inputs = Vec::new();
         let mut speed_in_rad_s = false;

@@ -214,7 +214,7 @@ fn period_two_is_detected_from_the_poincare_section() {
     gearsweep::integrators::kernel::begin_window(&mut s, 1.0, 1.0, 0);
     for n in 1..40 {
         let q = if n % 2 == 0 { 1.0 } else { 1.5 };
-        gearsweep::integrators::kernel::end_cycle(&mut s, q, 0.0, 0.0);
+        gearsweep::integrators::kernel::end_cycle(&mut s, q, 0.0, 0.0, &[0.0; 10]);
     }
     s.max_um = 1.5;
     s.min_um = 1.0;
@@ -223,7 +223,13 @@ fn period_two_is_detected_from_the_poincare_section() {
     let mut s = LaneState::<f64>::default();
     gearsweep::integrators::kernel::begin_window(&mut s, 1.0, 1.0, 0);
     for n in 1..40 {
-        gearsweep::integrators::kernel::end_cycle(&mut s, [1.0, 1.2, 0.7][n % 3], 0.0, 0.0);
+        gearsweep::integrators::kernel::end_cycle(
+            &mut s,
+            [1.0, 1.2, 0.7][n % 3],
+            0.0,
+            0.0,
+            &[0.0; 10],
+        );
     }
     (s.max_um, s.min_um) = (1.2, 0.7);
     assert_eq!(finalize(&s, &p, &sc, 1.0, 1.0).period, 3);
@@ -231,7 +237,13 @@ fn period_two_is_detected_from_the_poincare_section() {
     let mut s = LaneState::<f64>::default();
     gearsweep::integrators::kernel::begin_window(&mut s, 0.0, 1.0, 0);
     for n in 1..40 {
-        gearsweep::integrators::kernel::end_cycle(&mut s, (n as f64 * 1.234567).sin(), 0.0, 0.0);
+        gearsweep::integrators::kernel::end_cycle(
+            &mut s,
+            (n as f64 * 1.234567).sin(),
+            0.0,
+            0.0,
+            &[0.0; 10],
+        );
     }
     (s.max_um, s.min_um) = (1.0, -1.0);
     assert_eq!(finalize(&s, &p, &sc, 1.0, 1.0).period, 0);

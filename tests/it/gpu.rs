@@ -155,7 +155,7 @@ fn shader_validates_and_its_structs_match_layout_rs() {
             &layouter,
             std::mem::size_of::<layout::ChunkUniform>(),
         );
-    assert_eq!(n, 9 + 20 + 8, "every member checked");
+    assert_eq!(n, 9 + 23 + 8, "every member checked");
     // The shader's constants equal the Rust ones.
     let konst = |name: &str| -> f64 {
         let c = module

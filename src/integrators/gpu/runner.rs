@@ -29,7 +29,8 @@ pub const MAX_LANE_STEPS_PER_DISPATCH: u64 = 1 << 30;
 
 /// Steps per dispatch that keep an invocation's loop iterations within
 /// [`LOOP_ITERATION_BUDGET`]: one per step, plus (if the compiler keeps it as a loop) the
-/// Poincaré update's `MAX_PERIOD + 1` per mesh cycle and a few loop entries.
+/// Poincaré update's `MAX_PERIOD + 1` per mesh cycle and a few loop entries (the window start's
+/// clearing loops, 16 + 10, fit the `2·per_cycle` margin).
 pub fn loop_safe_chunk_steps(steps_per_mesh: u32) -> u32 {
     let m = steps_per_mesh.max(1) as u64;
     let per_cycle = MAX_PERIOD as u64 + 1;
