@@ -15,3 +15,4 @@ mod run_dir;
 mod shard_merge;
 mod stiffness;
 mod sweep;
+mod views;
