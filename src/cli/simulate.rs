@@ -6,7 +6,7 @@ use gearsweep::integrators::backend::{open_engine, Backend};
 use gearsweep::integrators::cpu::{trajectory, Sample};
 use gearsweep::integrators::Control;
 use gearsweep::model::layout::contact;
-use gearsweep::model::{Case, Metrics};
+use gearsweep::model::{poincare_samples, Case, Metrics};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -53,6 +53,8 @@ struct Report<'a> {
     backlash_um: f64,
     load_n_per_mm: f64,
     damping_ratio: f64,
+    /// The last `integration.poincare_samples` Poincaré samples x_d \[µm\], oldest first.
+    poincare_um: Vec<f64>,
 }
 
 /// Runs `gearsweep simulate`.
@@ -72,6 +74,11 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         backlash_um: case.point.backlash_um,
         load_n_per_mm: case.point.load_n_per_mm,
         damping_ratio: case.point.damping_ratio,
+        poincare_um: if m.converged {
+            poincare_samples(&states[0], case.file.spec.integration.poincare_count()?)
+        } else {
+            Vec::new()
+        },
     };
     if let Some(dir) = &args.out {
         write_outputs(&case, dir, args.every, args.timeseries_cycles, &report)?;

@@ -116,6 +116,25 @@ pub struct IntegrationSpec {
     pub transient_mesh_cycles: Option<u32>,
     /// Mesh cycles over which the metrics are accumulated; default 100.
     pub record_mesh_cycles: Option<u32>,
+    /// Poincaré samples of x_d (mesh phase 0, end of the record window) reported per point:
+    /// `simulate --json` `poincare_um`; default 32, at most 64 (the ring every lane keeps).
+    pub poincare_samples: Option<u32>,
+}
+
+impl IntegrationSpec {
+    /// `poincare_samples`, checked (1..=64; default 32).
+    pub fn poincare_count(&self) -> crate::error::Result<usize> {
+        use super::{DEFAULT_POINCARE_SAMPLES, MAX_POINCARE_SAMPLES};
+        match self.poincare_samples {
+            None => Ok(DEFAULT_POINCARE_SAMPLES),
+            Some(n) if n >= 1 && n as usize <= MAX_POINCARE_SAMPLES => Ok(n as usize),
+            Some(n) => Err(crate::error::Error::input(
+                "integration.poincare_samples",
+                n,
+                format!("must be 1..={MAX_POINCARE_SAMPLES}"),
+            )),
+        }
+    }
 }
 
 /// `[stiffness]`: where k(t) comes from.
