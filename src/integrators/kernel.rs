@@ -244,12 +244,8 @@ pub fn end_cycle<T: Real>(
     let pc = s.poincare as usize;
     // Cycle n = pc − 1 of the window: the half order's phasor carries (−1)^n.
     let sign = if pc % 2 == 0 { -T::ONE } else { T::ONE };
-    for i in 0..FOURIER_SUMS {
-        let x = if i < 2 {
-            sign * cyc_fourier[i]
-        } else {
-            cyc_fourier[i]
-        };
+    for (i, &c) in cyc_fourier.iter().enumerate() {
+        let x = if i < 2 { sign * c } else { c };
         kahan_add(&mut s.fourier[i], &mut s.fourier_c[i], x);
     }
     for p in 1..=MAX_PERIOD {
@@ -350,7 +346,9 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
     let mut n_imp: [u32; W] = std::array::from_fn(|l| lanes[l].n_impacts);
     let mut prev: [u32; W] = std::array::from_fn(|l| lanes[l].contact);
     let shift: [T; W] = std::array::from_fn(|l| lanes[l].shift);
-    let mut cyc_f: [[T; FOURIER_SUMS]; W] = std::array::from_fn(|l| lanes[l].cyc_fourier);
+    // Structure of arrays (sum i of every lane contiguous), so the per-step sums vectorise.
+    let mut cyc_f: [[T; W]; FOURIER_SUMS] =
+        std::array::from_fn(|i| std::array::from_fn(|l| lanes[l].cyc_fourier[i]));
     let mut f_now = tooth_force::<T, S, W>(&q, node(table, 2 * ph as usize), &p);
     while k < k_end {
         let seg = (k_end - k).min(m - ph);
@@ -361,13 +359,16 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
             let (f, st) = observe::<T, S, W>(&q, nodes[2], &p);
             f_now = f;
             let z = order_phasors(nodes[2][NODE_TRIG], nodes[1][NODE_TRIG]);
+            for i in 0..FOURIER_SUMS {
+                for l in 0..W {
+                    cyc_f[i][l] += (q[l] - shift[l]) * z[i];
+                }
+            }
             for l in 0..W {
                 let x = q[l] - shift[l];
                 cyc_sum[l] += x;
                 cyc_sumsq[l] += x * x;
-                for i in 0..FOURIER_SUMS {
-                    cyc_f[l][i] += x * z[i];
-                }
+
                 mn[l] = mn[l].min2(q[l]);
                 mx[l] = mx[l].max2(q[l]);
                 mf[l] = mf[l].max2(f[l]);
@@ -383,10 +384,13 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         if ph == m {
             ph = 0;
             for l in 0..W {
-                end_cycle(&mut lanes[l], q[l], cyc_sum[l], cyc_sumsq[l], &cyc_f[l]);
+                let cf: [T; FOURIER_SUMS] = std::array::from_fn(|i| cyc_f[i][l]);
+                end_cycle(&mut lanes[l], q[l], cyc_sum[l], cyc_sumsq[l], &cf);
                 cyc_sum[l] = T::ZERO;
                 cyc_sumsq[l] = T::ZERO;
-                cyc_f[l] = [T::ZERO; FOURIER_SUMS];
+                for c in cyc_f.iter_mut() {
+                    c[l] = T::ZERO;
+                }
                 if diverged(q[l], v[l]) {
                     lanes[l].status = status::DIVERGED;
                 }
@@ -397,7 +401,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         let s = &mut lanes[l];
         (s.q, s.v) = (q[l], v[l]);
         (s.cyc_sum, s.cyc_sumsq) = (cyc_sum[l], cyc_sumsq[l]);
-        s.cyc_fourier = cyc_f[l];
+        s.cyc_fourier = std::array::from_fn(|i| cyc_f[i][l]);
         (s.min_um, s.max_um, s.max_force) = (mn[l], mx[l], mf[l]);
         (s.n_separated, s.n_back, s.n_impacts, s.contact) =
             (n_sep[l], n_back[l], n_imp[l], prev[l]);

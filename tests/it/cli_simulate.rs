@@ -274,7 +274,11 @@ fn a_diverged_case_reports_null_metrics_and_exits_3() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["converged"], false);
     // Every response metric of the registry is null; the others locate the point.
+    // (The ISO 6336 columns are empty without an `[iso6336]` table, diverged or not.)
     for c in gearsweep::model::METRICS {
+        if c.info.name.contains("iso6336") {
+            continue;
+        }
         assert_eq!(
             v[c.info.name].is_null(),
             c.response,

@@ -209,6 +209,7 @@ fn gpu_spectra_and_poincare_periods_match_the_cpu() {
 }
 
 /// Method B evaluated a second time, straight from the formulas (with hand-checked pieces).
+#[allow(clippy::too_many_arguments)]
 fn kv_by_hand(
     c1_full: f64,
     eps: f64,
