@@ -78,6 +78,17 @@ fn small_sweep_writes_one_row_per_point_with_inputs_and_metrics() {
         "natural_frequency_hz",
         "speed_ratio",
         "converged",
+        "dte_amp_order0p5_um",
+        "dte_amp_order1_um",
+        "dte_amp_order2_um",
+        "dte_amp_order3_um",
+        "dte_amp_order4_um",
+        "pinion_speed_rpm",
+        "pitch_line_velocity_m_s",
+        "max_tooth_force_n",
+        "kv_iso6336",
+        "iso6336_resonance_ratio",
+        "iso6336_speed_range",
     ];
     assert_eq!(h, want);
     assert!(rows.iter().all(|r| r.len() == want.len()));
