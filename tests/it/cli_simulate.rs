@@ -225,7 +225,10 @@ fn paper_case_fig06_is_quasi_static() {
         (mean - quasi_static).abs() / quasi_static < 5e-3,
         "mean DTE {mean} µm vs quasi-static mean F_n/k = {quasi_static} µm"
     );
-    assert_eq!(v["regime"], "no_impact", "the start-up impacts have died out");
+    assert_eq!(
+        v["regime"], "no_impact",
+        "the start-up impacts have died out"
+    );
     assert_eq!(v["period"], 1, "a steady mesh-periodic response");
 }
 
@@ -302,7 +305,11 @@ fn a_diverged_case_reports_null_metrics_and_exits_3() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["converged"], false);
     // Every response metric of the registry is null; the others locate the point.
+    // (The ISO 6336 columns are empty without an `[iso6336]` table, diverged or not.)
     for c in gearsweep::model::METRICS {
+        if c.info.name.contains("iso6336") {
+            continue;
+        }
         assert_eq!(
             v[c.info.name].is_null(),
             c.response,
