@@ -1,11 +1,13 @@
-//! `gearsweep stiffness PAIR.toml [--json] [--table OUT.csv] [--plot OUT.png|OUT.svg]`
+//! `gearsweep stiffness PAIR.toml [--json] [--table OUT.csv] [--plot OUT.png|OUT.svg]
+//! [--load N_PER_MM]`
 
 use gearsweep::error::{Error, Result};
-use gearsweep::export::stiffness_plot::{draw_stiffness_plot, plot_format};
+use gearsweep::export::stiffness_plot::{draw_stiffness_plot_with_lte, plot_format};
 use gearsweep::geometry::{validate_material, PairGeometry};
 use gearsweep::model::{resolve_mass, CaseFile, MassResolution};
 use gearsweep::stiffness::{
-    analytical_table, iso6336_method_b, Iso6336Stiffness, MeshStiffnessTable,
+    analytical_table, iso6336_method_b, AnalyticalModel, Iso6336Stiffness, LoadedTe, MeshStiffnessTable,
+    ReliefProfile, MAX_PAIRS,
 };
 use serde_json::json;
 use std::path::PathBuf;
@@ -27,6 +29,10 @@ pub struct Args {
     /// Samples per mesh cycle.
     #[arg(long, default_value_t = 1024)]
     pub samples: usize,
+    /// Normal load per face width F_n/b \[N/mm\]: adds the loaded transmission error (with the
+    /// pair's `[modification]`) to the summary, the JSON, `--table` and `--plot`.
+    #[arg(long, value_name = "N_PER_MM")]
+    pub load: Option<f64>,
     /// Override an input value, e.g. `--set pair.face_width_mm=20`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
@@ -46,6 +52,12 @@ pub struct StiffnessReport {
     pub iso: Iso6336Stiffness,
     /// m_e and f_n.
     pub mass: MassResolution,
+    /// The profile modifications (none: all zero).
+    pub relief: ReliefProfile,
+    /// Whether the file has a `[modification]` table.
+    pub modified: bool,
+    /// The loaded TE at `--load` (with the load \[N/mm\]).
+    pub lte: Option<(LoadedTe, f64)>,
 }
 
 /// Loads the file and computes geometry, table, ISO values and m_e/f_n (no output).
@@ -69,11 +81,45 @@ pub fn compute(args: &Args) -> Result<StiffnessReport> {
         geometry.base_radius_m,
         || geometry.solid_blank_inertia_kg_m2(&material),
     )?;
+    let modification = case.modification_spec()?;
+    let relief = match &modification {
+        Some(m) => ReliefProfile::resolve(m, &geometry)?,
+        None => ReliefProfile::none(&geometry),
+    };
+    let lte = match args.load {
+        None => None,
+        Some(w) => {
+            if !w.is_finite() || w < 0.0 {
+                return Err(Error::input("--load", w, "must be a finite number >= 0 [N/mm]"));
+            }
+            let n = table.len();
+            let model = AnalyticalModel::new(&geometry, &material)?;
+            // The table's samples where it has them (bit for bit), the model elsewhere (the
+            // continuity test looks just before E).
+            let k = |phase: f64| {
+                let p = phase * n as f64;
+                if (p - p.round()).abs() < 1e-9 {
+                    table.pair_n_per_m[(p.round() as usize) % n]
+                } else {
+                    model.slot_stiffness(phase)
+                }
+            };
+            let e = |phase: f64| relief.slot_gaps_um(phase);
+            let force = w * geometry.spec.face_width_mm;
+            Some((
+                LoadedTe::solve(&k, &e, force, n, geometry.contact_ratio),
+                w,
+            ))
+        }
+    };
     Ok(StiffnessReport {
         geometry,
         table,
         iso,
         mass,
+        relief,
+        modified: modification.is_some(),
+        lte,
     })
 }
 
@@ -83,7 +129,7 @@ pub fn to_json(r: &StiffnessReport) -> serde_json::Value {
     let l = g.line_of_action;
     let mm = |v: f64| v * 1e3;
     let pair2 = |v: [f64; 2]| [mm(v[0]), mm(v[1])];
-    json!({
+    let mut o = json!({
         "teeth": g.spec.teeth,
         "module_mm": g.spec.module_mm,
         "profile_shift": g.spec.profile_shift,
@@ -119,7 +165,30 @@ pub fn to_json(r: &StiffnessReport) -> serde_json::Value {
         "equivalent_mass_kg": r.mass.equivalent_mass_kg,
         "natural_frequency_hz": r.mass.natural_frequency_hz,
         "mass_source": r.mass.source,
-    })
+    });
+    if r.modified || r.lte.is_some() {
+        let relief = |x: &[gearsweep::stiffness::modification::Relief; 2]| {
+            json!({
+                "amount_um": [x[0].amount_um, x[1].amount_um],
+                "length_mm": [mm(x[0].length_m), mm(x[1].length_m)],
+                "exponent": x[0].exponent,
+            })
+        };
+        o["modification"] = json!({
+            "tip_relief": relief(&r.relief.tip),
+            "root_relief": relief(&r.relief.root),
+        });
+    }
+    if let Some((lte, load)) = &r.lte {
+        let s = lte.summary();
+        o["load_n_per_mm"] = json!(load);
+        o["loaded_transmission_error_um"] = json!({
+            "mean": s.mean, "min": s.min, "max": s.max, "pp": s.pp,
+        });
+        o["effective_contact_ratio"] = json!(lte.effective_contact_ratio());
+        o["loaded_transmission_error_continuous"] = json!(lte.continuous);
+    }
+    o
 }
 
 /// The human-readable summary.
@@ -196,6 +265,36 @@ pub fn summary(r: &StiffnessReport) -> String {
         "  equivalent mass m_e    {:.5} kg ({:?}), meshing resonance f_n = {:.0} Hz",
         r.mass.equivalent_mass_kg, r.mass.source, r.mass.natural_frequency_hz
     );
+    if r.modified {
+        let t = &r.relief.tip;
+        let f = &r.relief.root;
+        let _ = writeln!(
+            o,
+            "  profile relief         tip C_a {}/{} µm over {:.3}/{:.3} mm, root C_f {}/{} µm over {:.3}/{:.3} mm ({})",
+            t[0].amount_um,
+            t[1].amount_um,
+            mm(t[0].length_m),
+            mm(t[1].length_m),
+            f[0].amount_um,
+            f[1].amount_um,
+            mm(f[0].length_m),
+            mm(f[1].length_m),
+            if t[0].exponent == 2 { "parabolic" } else { "linear" }
+        );
+    }
+    if let Some((lte, load)) = &r.lte {
+        let s = lte.summary();
+        let _ = writeln!(
+            o,
+            "  loaded TE at {load} N/mm  mean {:.4}, min {:.4}, max {:.4}, pp {:.4} µm; effective contact ratio {:.4}{}",
+            s.mean,
+            s.min,
+            s.max,
+            s.pp,
+            lte.effective_contact_ratio(),
+            if lte.continuous { "" } else { " (jumps where a loaded pair leaves or enters)" }
+        );
+    }
     o
 }
 
@@ -207,10 +306,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let report = compute(&args)?;
     if let Some(p) = &args.table {
-        report.table.write_csv(p)?;
+        let mut extra: Vec<(&str, Vec<f64>)> = vec![];
+        if report.modified || report.lte.is_some() {
+            let names = ["pair1_gap_um", "pair2_gap_um", "pair3_gap_um"];
+            for (j, name) in names.into_iter().enumerate().take(MAX_PAIRS) {
+                let col = report
+                    .table
+                    .phase
+                    .iter()
+                    .map(|&ph| report.relief.slot_gaps_um(ph)[j])
+                    .collect();
+                extra.push((name, col));
+            }
+        }
+        if let Some((lte, _)) = &report.lte {
+            extra.push(("lte_um", lte.lte_um.clone()));
+        }
+        report.table.write_csv_with(p, &extra)?;
     }
     if let Some(p) = &args.plot {
-        draw_stiffness_plot(p, &report.geometry, &report.table)?;
+        draw_stiffness_plot_with_lte(
+            p,
+            &report.geometry,
+            &report.table,
+            report.lte.as_ref().map(|(l, w)| (l, *w)),
+        )?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&to_json(&report))?);

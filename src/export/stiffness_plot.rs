@@ -5,7 +5,7 @@ use super::figure::{self, DrawResult, Figure, FONT_FAMILY};
 pub use super::figure::{plot_format, PlotFormat};
 use crate::error::Result;
 use crate::geometry::PairGeometry;
-use crate::stiffness::MeshStiffnessTable;
+use crate::stiffness::{LoadedTe, MeshStiffnessTable};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -71,18 +71,35 @@ pub fn draw_stiffness_plot(
     geom: &PairGeometry,
     table: &MeshStiffnessTable,
 ) -> Result<()> {
+    draw_stiffness_plot_with_lte(path, geom, table, None)
+}
+
+/// [`draw_stiffness_plot`] with, when `lte` is given (the loaded TE at `load` N/mm), a second
+/// panel below: the loaded TE along the path of contact, with the pair's unloaded gap (relief)
+/// at each contact position. Without `lte` the figure is exactly [`draw_stiffness_plot`]'s.
+pub fn draw_stiffness_plot_with_lte(
+    path: &Path,
+    geom: &PairGeometry,
+    table: &MeshStiffnessTable,
+    lte: Option<(&LoadedTe, f64)>,
+) -> Result<()> {
     let format = plot_format("--plot", path)?;
-    figure::save(path, format, &StiffnessPlot { geom, table })
+    figure::save(path, format, &StiffnessPlot { geom, table, lte })
 }
 
 struct StiffnessPlot<'a> {
     geom: &'a PairGeometry,
     table: &'a MeshStiffnessTable,
+    lte: Option<(&'a LoadedTe, f64)>,
 }
 
 impl Figure for StiffnessPlot<'_> {
     fn size(&self) -> (u32, u32) {
-        (1100, 650)
+        if self.lte.is_some() {
+            (1100, 1000)
+        } else {
+            (1100, 650)
+        }
     }
 
     fn what(&self) -> &str {
@@ -93,8 +110,101 @@ impl Figure for StiffnessPlot<'_> {
     where
         DB::ErrorType: 'static,
     {
-        render(root, self.geom, self.table)
+        match self.lte {
+            None => render(root, self.geom, self.table),
+            Some((lte, load)) => {
+                let (top, bottom) = root.split_vertically(650);
+                render(top, self.geom, self.table)?;
+                render_lte(bottom, self.geom, lte, load)
+            }
+        }
     }
+}
+
+/// The loaded TE along s ∈ \[0, AE\] (periodic with p_b) and one pair's gap over its
+/// engagement.
+fn render_lte<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    geom: &PairGeometry,
+    lte: &LoadedTe,
+    load: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let pb = geom.base_pitch_m * 1e3;
+    let ae = geom.line_of_action.length() * 1e3;
+    let mut x_curve = vec![];
+    let mut cycle = 0.0;
+    while cycle * pb < ae {
+        for (i, x) in lte.lte_um.iter().enumerate() {
+            let s = (lte.phase[i] + cycle) * pb;
+            if s <= ae {
+                x_curve.push((s, *x));
+            }
+        }
+        cycle += 1.0;
+    }
+    let mut gap = vec![];
+    for j in 0..crate::stiffness::MAX_PAIRS {
+        for (i, g) in lte.gap_um.iter().enumerate() {
+            let s = (lte.phase[i] + j as f64) * pb;
+            if s <= ae {
+                gap.push((s, g[j]));
+            }
+        }
+    }
+    let hi = x_curve
+        .iter()
+        .chain(&gap)
+        .map(|p| p.1)
+        .fold(0.0f64, f64::max)
+        .max(1e-3)
+        * 1.15;
+    let sm = lte.summary();
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "Loaded TE at {load} N/mm: mean {:.3} µm, pp {:.3} µm, effective contact ratio {:.3}",
+                sm.mean,
+                sm.pp,
+                lte.effective_contact_ratio()
+            ),
+            (FONT_FAMILY, 20),
+        )
+        .margin(18)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-0.02 * ae..ae * 1.02, 0.0..hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("position of contact along the line of action, from A [mm]")
+        .y_desc("[µm]")
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .label_style((FONT_FAMILY, 16))
+        .axis_desc_style((FONT_FAMILY, 18))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()?;
+    let green = RGBColor(20, 130, 60);
+    chart
+        .draw_series(LineSeries::new(x_curve, green.stroke_width(3)))?
+        .label("loaded TE x (approach along the line of action)")
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], green.stroke_width(3)));
+    let purple = RGBColor(120, 60, 160);
+    chart
+        .draw_series(LineSeries::new(gap, purple.stroke_width(2)))?
+        .label("unloaded gap of one pair (tip/root relief)")
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], purple.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperMiddle)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font((FONT_FAMILY, 15))
+        .draw()?;
+    root.present()?;
+    Ok(())
 }
 
 type StiffnessChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;

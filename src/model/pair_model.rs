@@ -7,9 +7,12 @@ use super::spec::{CaseFile, StiffnessModel};
 use crate::error::{require_positive, Error, Result};
 use crate::geometry::{MaterialSpec, PairGeometry, PairSpec};
 use crate::stiffness::{
-    check_uniform_phases, periodic_lerp, read_columns, Column, MeshStiffnessTable, MAX_PAIRS,
+    check_uniform_phases, periodic_lerp, read_columns, Column, LoadedTe, LteSummary,
+    MeshStiffnessTable, ModificationSpec, ReliefProfile, MAX_PAIRS,
 };
+use std::collections::HashMap;
 use std::path::Path;
+use std::sync::Mutex;
 
 /// Samples used for k_m and the f_n of a pair before the run's step count is known.
 pub const REFERENCE_SAMPLES: usize = 1024;
@@ -79,6 +82,27 @@ pub struct PairModel {
     pub mass: MassResolution,
     /// Optional tabulated STE.
     pub ste: Option<SteTable>,
+    /// Profile modifications (`[modification]`), resolved; `None` without the table.
+    pub modification: Option<ReliefProfile>,
+    /// Loaded-TE summaries by load, computed once per pair and load.
+    static_te: StaticTeCache,
+}
+
+/// Per-load cache of the loaded-TE summary. A clone starts empty (a clone may get another
+/// modification), so a cache never outlives the pair it was computed for.
+#[derive(Default)]
+struct StaticTeCache(Mutex<HashMap<u64, LteSummary>>);
+
+impl Clone for StaticTeCache {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl std::fmt::Debug for StaticTeCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("StaticTeCache")
+    }
 }
 
 /// The node table of one pair at M steps per mesh: 2M nodes (phases n/2M), each
@@ -148,6 +172,10 @@ impl PairModel {
             Some(rel) => Some(SteTable::read_csv(&case.resolve_path(rel))?),
             None => None,
         };
+        let modification = match case.modification_spec()? {
+            Some(m) => Some(ReliefProfile::resolve(&m, &geometry)?),
+            None => None,
+        };
         Ok(Self {
             geometry,
             material: material.clone(),
@@ -156,7 +184,96 @@ impl PairModel {
             mean_stiffness_n_per_m: k_m,
             mass,
             ste,
+            modification,
+            static_te: StaticTeCache::default(),
         })
+    }
+
+    /// This pair with another `[modification]` (everything else shared): how a sweep over
+    /// relief reuses one stiffness model for every profile.
+    pub fn with_modification(&self, spec: Option<&ModificationSpec>) -> Result<Self> {
+        let mut p = self.clone();
+        p.modification = match spec {
+            Some(m) => Some(ReliefProfile::resolve(m, &self.geometry)?),
+            None => None,
+        };
+        Ok(p)
+    }
+
+    /// The modelled tip relief C_a `[pinion, wheel]` \[µm\] (zeros without `[modification]`):
+    /// the design tip relief that ISO 6336-1's K_v (Method B) takes as C_a.
+    pub fn tip_relief_um(&self) -> [f64; 2] {
+        self.modification
+            .as_ref()
+            .map_or([0.0; 2], ReliefProfile::tip_relief_um)
+    }
+
+    /// True when some slot has a non-zero unloaded gap (relief or a user STE table), so the node
+    /// table needs per-pair labels at φ = 1 → 0.
+    fn has_slot_gaps(&self) -> bool {
+        self.ste.is_some() || self.modification.as_ref().is_some_and(|m| !m.is_zero())
+    }
+
+    /// Unloaded gap of each slot at `phase` \[µm\]: the profile relief minus a user STE table's
+    /// value (an STE table's e_j enters the kernels as g(q + e_j), a relief delays contact).
+    pub fn slot_gaps_um(&self, phase: f64) -> [f64; MAX_PAIRS] {
+        let mut g = match &self.modification {
+            Some(m) => m.slot_gaps_um(phase),
+            None => [0.0; MAX_PAIRS],
+        };
+        if let Some(s) = &self.ste {
+            let e = s.sample(phase);
+            for j in 0..MAX_PAIRS {
+                g[j] -= e[j];
+            }
+        }
+        g
+    }
+
+    /// The loaded (quasi-static) TE over one cycle at `samples` phases for the load
+    /// `load_n_per_mm` (F_n = load × b), with the pair's per-slot stiffness and gaps.
+    pub fn loaded_te(&self, load_n_per_mm: f64, samples: usize) -> Result<LoadedTe> {
+        let force = load_n_per_mm * self.geometry.spec.face_width_mm;
+        let eps = self.geometry.contact_ratio;
+        let gaps = |phase: f64| self.slot_gaps_um(phase);
+        if matches!(self.source, StiffnessSource::Analytical) && self.reference.len() == samples {
+            // The reference cycle holds exactly the analytical values at i/N.
+            // (The model itself between samples: the continuity test looks just before E.)
+            let r = &self.reference;
+            let model = crate::stiffness::AnalyticalModel::new(&self.geometry, &self.material)?;
+            let k = |phase: f64| {
+                let p = phase * samples as f64;
+                if (p - p.round()).abs() < 1e-9 {
+                    r.pair_n_per_m[(p.round() as usize) % samples]
+                } else {
+                    model.slot_stiffness(phase)
+                }
+            };
+            return Ok(LoadedTe::solve(&k, &gaps, force, samples, eps));
+        }
+        let k = self.slot_stiffness_fn()?;
+        Ok(LoadedTe::solve(&*k, &gaps, force, samples, eps))
+    }
+
+    /// LTE summary at `load_n_per_mm` over [`REFERENCE_SAMPLES`] phases, computed once per load.
+    pub fn static_te(&self, load_n_per_mm: f64) -> LteSummary {
+        let key = load_n_per_mm.to_bits();
+        if let Some(s) = self.static_te.0.lock().ok().and_then(|c| c.get(&key).copied()) {
+            return s;
+        }
+        let s = self
+            .loaded_te(load_n_per_mm, REFERENCE_SAMPLES)
+            .map(|t| t.summary())
+            .unwrap_or(LteSummary {
+                mean: f64::NAN,
+                min: f64::NAN,
+                max: f64::NAN,
+                pp: f64::NAN,
+            });
+        if let Ok(mut c) = self.static_te.0.lock() {
+            c.insert(key, s);
+        }
+        s
     }
 
     /// Natural frequency f_n \[Hz\].
@@ -205,19 +322,55 @@ impl PairModel {
 
     /// The node table for M = `steps_per_mesh` (2M nodes), normalised by k_m. See
     /// [`NodeTable::build`] for how cells containing a contact change are treated.
+    ///
+    /// With per-slot gaps (relief, a user STE table) the table keeps each physical pair's values
+    /// together across φ = 1 → 0 ([`NodeTable::build_per_pair`]) and the gap columns hold
+    /// −gap (a relief delays contact); without them it is built exactly as before.
     pub fn node_table(&self, steps_per_mesh: u32) -> Result<NodeTable> {
+        self.node_table_with(steps_per_mesh, None)
+    }
+
+    /// The stiffness-only part of this pair's per-pair node table (gap columns zero): node
+    /// tables of the same stiffness with other gaps can reuse it ([`Self::node_table_with`]).
+    pub fn kappa_table(&self, steps_per_mesh: u32) -> Result<NodeTable> {
         let k = self.slot_stiffness_fn()?;
-        let ste = |phase: f64| {
-            self.ste
-                .as_ref()
-                .map_or([0.0; MAX_PAIRS], |s| s.sample(phase))
-        };
-        Ok(NodeTable::build(
+        Ok(NodeTable::build_per_pair(
             steps_per_mesh,
             self.mean_stiffness_n_per_m,
             &*k,
-            &ste,
+            &|_| [0.0; MAX_PAIRS],
         ))
+    }
+
+    /// [`Self::node_table`], reusing `kappa` (a [`Self::kappa_table`] of a pair with the same
+    /// stiffness) for the stiffness columns when the table needs per-pair labels.
+    pub fn node_table_with(
+        &self,
+        steps_per_mesh: u32,
+        kappa: Option<&NodeTable>,
+    ) -> Result<NodeTable> {
+        if !self.has_slot_gaps() {
+            let k = self.slot_stiffness_fn()?;
+            return Ok(NodeTable::build(
+                steps_per_mesh,
+                self.mean_stiffness_n_per_m,
+                &*k,
+                &|_| [0.0; MAX_PAIRS],
+            ));
+        }
+        let e = |phase: f64| self.slot_gaps_um(phase).map(|g| -g);
+        let mut t = match kappa {
+            Some(t) => t.clone(),
+            None => self.kappa_table(steps_per_mesh)?,
+        };
+        let nodes = t.data.len() / NODE_STRIDE;
+        for n in 0..nodes {
+            let en = e(n as f64 / nodes as f64);
+            for j in 0..MAX_PAIRS {
+                t.data[n * NODE_STRIDE + 3 + j] = en[j];
+            }
+        }
+        Ok(t)
     }
 }
 
@@ -249,6 +402,39 @@ impl NodeTable {
         k: &dyn Fn(f64) -> [f64; MAX_PAIRS],
         e: &dyn Fn(f64) -> [f64; MAX_PAIRS],
     ) -> NodeTable {
+        Self::build_labelled(steps_per_mesh, k_m, k, e, false)
+    }
+
+    /// [`Self::build`] with each physical pair kept in its slot across φ = 1 → 0: the cell of
+    /// node 0 straddles the relabelling, and its sub-samples before φ = 0 take slot j's value
+    /// from slot j − 1 one cycle earlier (slot 0 there: the pair not yet in contact, k = 0). So
+    /// node 0's κ_j is the cell average of the pair whose gap e_j(0) the node holds. With equal
+    /// gaps in every slot both labellings give the same tooth force in exact arithmetic;
+    /// [`Self::build`] is kept for those so existing results stay bit-identical.
+    pub fn build_per_pair(
+        steps_per_mesh: u32,
+        k_m: f64,
+        k: &dyn Fn(f64) -> [f64; MAX_PAIRS],
+        e: &dyn Fn(f64) -> [f64; MAX_PAIRS],
+    ) -> NodeTable {
+        Self::build_labelled(steps_per_mesh, k_m, k, e, true)
+    }
+
+    fn build_labelled(
+        steps_per_mesh: u32,
+        k_m: f64,
+        k_raw: &dyn Fn(f64) -> [f64; MAX_PAIRS],
+        e: &dyn Fn(f64) -> [f64; MAX_PAIRS],
+        per_pair: bool,
+    ) -> NodeTable {
+        let k = |phase: f64| -> [f64; MAX_PAIRS] {
+            if per_pair && phase < 0.0 {
+                let prev = k_raw(phase + 1.0);
+                std::array::from_fn(|j| if j == 0 { 0.0 } else { prev[j - 1] })
+            } else {
+                k_raw(phase)
+            }
+        };
         let nodes = 2 * steps_per_mesh as usize;
         let half_cell = 0.25 / steps_per_mesh as f64;
         let mut data = vec![0.0; nodes * NODE_STRIDE];

@@ -34,6 +34,9 @@ pub struct CaseSpec {
     /// Which mesh-stiffness model drives the dynamics.
     #[serde(default)]
     pub stiffness: StiffnessSpec,
+    /// Profile modifications (tip/root relief); default: the referenced pair file's, or none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modification: Option<crate::stiffness::ModificationSpec>,
 }
 
 /// `pair = "pairs/gp1.toml"` or an inline `[pair]` table.
@@ -264,6 +267,19 @@ impl CaseFile {
                     )),
                 }
             }
+        }
+    }
+
+    /// The `[modification]` table: this file's, else the referenced pair file's, else none.
+    pub fn modification_spec(&self) -> Result<Option<crate::stiffness::ModificationSpec>> {
+        if self.spec.modification.is_some() {
+            return Ok(self.spec.modification.clone());
+        }
+        match &self.spec.pair {
+            Some(PairRef::Path(rel)) => {
+                Ok(CaseFile::load(&self.base_dir.join(rel), &[])?.spec.modification)
+            }
+            _ => Ok(None),
         }
     }
 

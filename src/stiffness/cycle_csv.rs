@@ -90,12 +90,22 @@ pub(crate) fn check_uniform_phases(field: &str, phase: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// Periodic linear interpolation of uniformly sampled rows (phases i/N) at any phase.
+/// Periodic linear interpolation of uniformly sampled per-slot rows (phases i/N) at any phase,
+/// continuous in each physical tooth pair: on the last interval, from phase (N−1)/N to 1, slot
+/// j runs into the value that the same pair has at phase 0 of the next cycle, where it is slot
+/// j + 1 (the slot labels shift by one pair at φ = 1 → 0). The last slot holds its value there.
+/// Interpolating slot j into row 0's slot j instead would blend two different pairs (the one
+/// leaving single contact and the one entering at A) exactly where profile relief acts.
 pub(crate) fn periodic_lerp<const K: usize>(rows: &[[f64; K]], phase: f64) -> [f64; K] {
     let n = rows.len();
     let p = phase.rem_euclid(1.0) * n as f64;
     let i0 = (p.floor() as usize).min(n - 1);
     let w = p - i0 as f64;
-    let (a, b) = (rows[i0], rows[(i0 + 1) % n]);
+    let a = rows[i0];
+    let b: [f64; K] = if i0 + 1 < n {
+        rows[i0 + 1]
+    } else {
+        std::array::from_fn(|j| if j + 1 < K { rows[0][j + 1] } else { a[j] })
+    };
     std::array::from_fn(|j| a[j] + w * (b[j] - a[j]))
 }

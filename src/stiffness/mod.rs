@@ -6,6 +6,8 @@
 //! - [`fillet`]: Sainsot et al. (2004) fillet-foundation compliance.
 //! - [`hertz`]: linearised Hertzian contact (Yang & Sun 1985).
 //! - [`iso6336`]: ISO 6336-1 Method B c'_th, c', c_γα.
+//! - [`modification`]: tip/root relief (`[modification]`) and the per-pair unloaded gap.
+//! - [`loaded_te`]: the loaded (quasi-static) transmission error (exact load sharing).
 //! - [`quadrature`]: Gauss–Legendre (and an adaptive Simpson reference).
 
 pub mod analytical;
@@ -13,6 +15,8 @@ mod cycle_csv;
 pub mod fillet;
 pub mod hertz;
 pub mod iso6336;
+pub mod loaded_te;
+pub mod modification;
 pub mod quadrature;
 mod table;
 
@@ -22,4 +26,6 @@ pub use analytical::{
 };
 pub(crate) use cycle_csv::{check_uniform_phases, periodic_lerp, read_columns, Column};
 pub use iso6336::*;
+pub use loaded_te::{solve_load_sharing, LoadedTe, LteSummary};
+pub use modification::{ModificationSpec, ReliefProfile};
 pub use table::*;

@@ -117,13 +117,22 @@ impl MeshStiffnessTable {
 
     /// Writes the cycle as CSV (units in the header), atomically.
     pub fn write_csv(&self, path: &Path) -> Result<()> {
+        self.write_csv_with(path, &[])
+    }
+
+    /// [`Self::write_csv`] with extra columns after the standard ones (name, one value per
+    /// sample, written with 6 decimals), e.g. the per-pair gaps and the loaded TE. The reader
+    /// ignores columns it does not know.
+    pub fn write_csv_with(&self, path: &Path, extra: &[(&str, Vec<f64>)]) -> Result<()> {
         let mut w = csv::Writer::from_writer(Vec::new());
         let csv_err = |e: csv::Error| Error::Other(format!("{}: {e}", path.display()));
-        w.write_record(CSV_HEADER).map_err(csv_err)?;
+        let mut head: Vec<&str> = CSV_HEADER.to_vec();
+        head.extend(extra.iter().map(|(n, _)| *n));
+        w.write_record(head).map_err(csv_err)?;
         for i in 0..self.len() {
             let k = self.pair_n_per_m[i];
             let pos = self.position_m[i] * 1e3;
-            w.write_record([
+            let mut rec = vec![
                 format!("{:.8}", self.phase[i]),
                 if pos.is_finite() {
                     format!("{pos:.6}")
@@ -134,8 +143,9 @@ impl MeshStiffnessTable {
                 format!("{:.6}", k[1] * 1e-6),
                 format!("{:.6}", k[2] * 1e-6),
                 format!("{:.6}", k.iter().sum::<f64>() * 1e-6),
-            ])
-            .map_err(csv_err)?;
+            ];
+            rec.extend(extra.iter().map(|(_, v)| format!("{:.6}", v[i])));
+            w.write_record(rec).map_err(csv_err)?;
         }
         let bytes = w.into_inner().map_err(|e| Error::Other(e.to_string()))?;
         crate::io::write_atomic(path, &bytes)
@@ -196,7 +206,9 @@ mod tests {
             pair_n_per_m: vec![[1.0, 0.0, 0.0], [3.0, 2.0, 0.0]],
         };
         assert_eq!(t.sample(0.25), [2.0, 1.0, 0.0]);
-        assert_eq!(t.sample(0.75), [2.0, 1.0, 0.0]);
+        // The last interval runs each physical pair on: slot 0 into row 0's slot 1 (the same
+        // pair one cycle later), slot 1 into row 0's slot 2.
+        assert_eq!(t.sample(0.75), [1.5, 1.0, 0.0]);
         assert_eq!(t.sample(1.0), [1.0, 0.0, 0.0]);
         assert_eq!(t.pairs(), 2);
         assert_eq!(t.mean(), 3.0);

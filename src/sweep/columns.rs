@@ -52,8 +52,34 @@ pub const START_VELOCITY: ColumnInfo = ColumnInfo {
     doc: "dx_d/dt at the start of the point (continuation)",
 };
 
+/// `static_te_pp_um`: peak-to-peak of the loaded (quasi-static) TE at the point's load.
+pub const STATIC_TE_PP: ColumnInfo = ColumnInfo {
+    name: "static_te_pp_um",
+    label: "loaded TE pp [µm]",
+    kind: ColumnKind::Number,
+    doc: "peak-to-peak of the loaded (quasi-static) transmission error at the point's load, with \
+          the pair's profile relief (computed once per distinct pair and load; sweeps with a \
+          `[modification]` only)",
+};
+
+/// `static_te_mean_um`: mean of the loaded TE at the point's load.
+pub const STATIC_TE_MEAN: ColumnInfo = ColumnInfo {
+    name: "static_te_mean_um",
+    label: "loaded TE mean [µm]",
+    kind: ColumnKind::Number,
+    doc: "mean of the loaded (quasi-static) transmission error at the point's load (sweeps with \
+          a `[modification]` only)",
+};
+
 /// The run's own columns (neither a swept key nor a metric).
-pub const RUN_COLUMNS: [ColumnInfo; 4] = [POINT_ID, DIRECTION, START_DTE, START_VELOCITY];
+pub const RUN_COLUMNS: [ColumnInfo; 6] = [
+    POINT_ID,
+    DIRECTION,
+    START_DTE,
+    START_VELOCITY,
+    STATIC_TE_PP,
+    STATIC_TE_MEAN,
+];
 
 /// The description of any results column: a run column, a swept input or a metric.
 pub fn lookup(name: &str) -> Option<&'static ColumnInfo> {
@@ -66,7 +92,11 @@ pub fn lookup(name: &str) -> Option<&'static ColumnInfo> {
 
 /// True for columns that are pure outputs of a simulation (never a swept input).
 pub fn is_output_column(name: &str) -> bool {
-    name == POINT_ID.name || name == "converged" || crate::model::is_response_metric(name)
+    name == POINT_ID.name
+        || name == "converged"
+        || name == STATIC_TE_PP.name
+        || name == STATIC_TE_MEAN.name
+        || crate::model::is_response_metric(name)
 }
 
 /// True when an axis's column is written in the metric columns instead (speed ratio, f_n).
@@ -95,6 +125,10 @@ pub fn header(plan: &Plan) -> Vec<String> {
         c.push(START_VELOCITY.name.into());
     }
     c.extend(METRICS.iter().map(|m| m.info.name.to_string()));
+    if plan.static_te {
+        c.push(STATIC_TE_PP.name.into());
+        c.push(STATIC_TE_MEAN.name.into());
+    }
     c
 }
 
@@ -113,6 +147,8 @@ pub struct ResultRow {
     pub start: Option<(f64, f64)>,
     /// The lane's metrics.
     pub metrics: Metrics,
+    /// Loaded TE \[pp, mean\] \[µm\] at the point's load (sweeps with a `[modification]`).
+    pub static_te: Option<[f64; 2]>,
 }
 
 impl ResultRow {
@@ -175,6 +211,10 @@ impl ResultRow {
             start: (plan.continuation != Continuation::None)
                 .then_some((lane.dte0_um, lane.velocity0 * f_mesh * 1e-3)),
             metrics: m,
+            static_te: plan.static_te.then(|| {
+                let s = combo.pair.static_te(op.load_n_per_mm);
+                [s.pp, s.mean]
+            }),
         }
     }
 
@@ -193,6 +233,10 @@ impl ResultRow {
             c.push(Cell::Num(v));
         }
         c.extend(METRICS.iter().map(|col| col.cell(&self.metrics)));
+        if let Some([pp, mean]) = self.static_te {
+            c.push(Cell::Num(pp));
+            c.push(Cell::Num(mean));
+        }
         c
     }
 

@@ -422,6 +422,108 @@ pub const SWEEPABLE: &[KeyInfo] = &[
         Structural,
         Number
     ),
+    // Profile modifications ([modification]): structural, one node table per distinct profile.
+    // The whole key takes one number for both gears; `[0]`/`[1]` address the pinion/wheel.
+    key!(
+        "modification.tip_relief_um",
+        [col(
+            "tip_relief_um",
+            "tip relief C_a [µm]",
+            "tip relief amount of both gears"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "modification.tip_relief_um[0]",
+        [col(
+            "pinion_tip_relief_um",
+            "pinion tip relief C_a1 [µm]",
+            "pinion tip relief amount"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "modification.tip_relief_um[1]",
+        [col(
+            "wheel_tip_relief_um",
+            "wheel tip relief C_a2 [µm]",
+            "wheel tip relief amount"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "modification.tip_relief_length_mm",
+        [col(
+            "tip_relief_length_mm",
+            "tip relief length L_a [mm]",
+            "tip relief length on the path of contact, both gears"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "modification.tip_relief_length_mm[0]",
+        [col(
+            "pinion_tip_relief_length_mm",
+            "pinion tip relief length L_a1 [mm]",
+            "pinion tip relief length on the path of contact"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "modification.tip_relief_length_mm[1]",
+        [col(
+            "wheel_tip_relief_length_mm",
+            "wheel tip relief length L_a2 [mm]",
+            "wheel tip relief length on the path of contact"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "modification.root_relief_um",
+        [col(
+            "root_relief_um",
+            "root relief C_f [µm]",
+            "root relief amount of both gears"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "modification.root_relief_um[0]",
+        [col(
+            "pinion_root_relief_um",
+            "pinion root relief C_f1 [µm]",
+            "pinion root relief amount"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "modification.root_relief_um[1]",
+        [col(
+            "wheel_root_relief_um",
+            "wheel root relief C_f2 [µm]",
+            "wheel root relief amount"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "modification.root_relief_length_mm",
+        [col(
+            "root_relief_length_mm",
+            "root relief length L_f [mm]",
+            "root relief length on the path of contact, both gears"
+        )],
+        Structural,
+        Number
+    ),
 ];
 
 const PINION_SHIFT: ColumnInfo = col(
@@ -450,6 +552,13 @@ pub const SETTINGS: &[&str] = &["continuation", "chunk_lanes"];
 fn candidates(written: &str) -> Vec<&'static KeyInfo> {
     if let Some(k) = SWEEPABLE.iter().find(|k| k.path == written) {
         return vec![k];
+    }
+    // `pair.tip_relief_um[0]`: the modification keys also answer to the pair's prefix.
+    if let Some(rest) = written.strip_prefix("pair.") {
+        let alias = format!("modification.{rest}");
+        if let Some(k) = SWEEPABLE.iter().find(|k| k.path == alias) {
+            return vec![k];
+        }
     }
     if written.contains('.') {
         return vec![];
@@ -519,6 +628,14 @@ pub fn resolve_key(written: &str, value: &toml::Value) -> Result<&'static KeyInf
         .collect();
     if fit.len() == 1 {
         return Ok(fit[0]);
+    }
+    // A bare name whose whole key takes one number (`tip_relief_um = [0, 10]`: both gears).
+    let whole: Vec<_> = fit
+        .iter()
+        .filter(|k| k.path.rsplit('.').next() == Some(written))
+        .collect();
+    if whole.len() == 1 {
+        return Ok(whole[0]);
     }
     let names: Vec<String> = fit
         .iter()

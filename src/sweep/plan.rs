@@ -108,6 +108,9 @@ pub struct Plan {
     /// SHA-256 of everything that determines the results (version, resolved documents,
     /// axes, schedule, continuation, chunking): resume and merge compare it.
     pub plan_sha256: String,
+    /// Whether some pair has a `[modification]`: results.csv then carries the loaded-TE
+    /// columns `static_te_pp_um`, `static_te_mean_um`.
+    pub static_te: bool,
 }
 
 /// Default chunk size rule: about 1/16 of the units, at least 1024 and at most 65 536.
@@ -192,6 +195,23 @@ fn inline_pair(doc: &mut toml::Value, base_dir: &std::path::Path) -> Result<()> 
     Ok(())
 }
 
+/// Copies the referenced pair file's `[modification]` into the case document when the document
+/// has none, so a swept relief key changes one entry of the pair's profile, not all of it.
+fn inherit_modification(doc: &mut toml::Value, base_dir: &std::path::Path) -> Result<()> {
+    let t = doc.as_table_mut().expect("case document is a table");
+    if t.contains_key("modification") {
+        return Ok(());
+    }
+    let Some(toml::Value::String(rel)) = t.get("pair").cloned() else {
+        return Ok(());
+    };
+    let pf = read_toml_value(&base_dir.join(&rel))?;
+    if let Some(m) = pf.as_table().and_then(|x| x.get("modification")) {
+        t.insert("modification".into(), m.clone());
+    }
+    Ok(())
+}
+
 const SPEED_KEYS: [&str; 3] = ["pinion_speed_rad_s", "pinion_speed_rpm", "speed_ratio"];
 
 impl Plan {
@@ -221,6 +241,15 @@ impl Plan {
             .map(|p| p.to_path_buf())
             .unwrap_or_default();
 
+        // Relief axes change only the gaps: the pair model (stiffness, mass) and the
+        // stiffness columns of its node table are computed once per distinct rest of the
+        // document and shared by every profile.
+        let modification_axes = axes[..structural]
+            .iter()
+            .any(|a| a.path.starts_with("modification."));
+        let pair_cache: std::cell::RefCell<std::collections::HashMap<String, (PairModel, usize)>> =
+            Default::default();
+
         // The case document of a structural combination (lane axes at their first values).
         let doc_for = |index: &[usize]| -> Result<toml::Value> {
             let mut doc = file.case_doc.clone();
@@ -234,6 +263,9 @@ impl Plan {
                 .any(|a| a.path.starts_with("pair."))
             {
                 inline_pair(&mut doc, &base_dir)?;
+            }
+            if modification_axes {
+                inherit_modification(&mut doc, &base_dir)?;
             }
             for (a, &i) in axes[..structural].iter().zip(index) {
                 if a.role != Role::PairFile {
@@ -252,11 +284,30 @@ impl Plan {
             }
             Ok(doc)
         };
-        let resolve = |index: &[usize]| -> Result<(PairModel, OperatingPoint, String)> {
+        let resolve = |index: &[usize]| -> Result<(PairModel, OperatingPoint, String, usize)> {
             let doc = doc_for(index)?;
             let text = toml::to_string(&doc).unwrap_or_default();
-            let case = CaseFile::from_value(doc, &file.path)?;
-            let pair = PairModel::from_case(&case)?;
+            let case = CaseFile::from_value(doc.clone(), &file.path)?;
+            let (pair, stiffness_id) = if modification_axes {
+                let mut rest = doc;
+                if let Some(t) = rest.as_table_mut() {
+                    t.remove("modification");
+                }
+                let key = toml::to_string(&rest).unwrap_or_default();
+                let modification = case.spec.modification.clone();
+                let cached = pair_cache.borrow().get(&key).cloned();
+                match cached {
+                    Some((p, id)) => (p.with_modification(modification.as_ref())?, id),
+                    None => {
+                        let p = PairModel::from_case(&case)?;
+                        let id = pair_cache.borrow().len();
+                        pair_cache.borrow_mut().insert(key, (p.clone(), id));
+                        (p, id)
+                    }
+                }
+            } else {
+                (PairModel::from_case(&case)?, usize::MAX)
+            };
             // The base point: the file's values with every lane axis at its first value.
             let speed = speed_axis.map(|si| {
                 let mut p = OperatingPoint::placeholder();
@@ -287,7 +338,7 @@ impl Plan {
                 pair.mass.equivalent_mass_kg,
                 pair.natural_frequency_hz()
             );
-            Ok((pair, base, text))
+            Ok((pair, base, text, stiffness_id))
         };
 
         // 1. Each structural value on its own, so an error names its key and value.
@@ -327,9 +378,10 @@ impl Plan {
         // 2. Every combination.
         let mut combos = Vec::with_capacity(combos_n);
         let mut docs = Vec::with_capacity(combos_n);
+        let mut stiffness_ids = Vec::with_capacity(combos_n);
         for c in 0..combos_n {
             let index = decode(c, &axes[..structural]);
-            let (pair, base, text) = resolve(&index).map_err(|e| {
+            let (pair, base, text, stiffness_id) = resolve(&index).map_err(|e| {
                 let combo: Vec<String> = axes[..structural]
                     .iter()
                     .zip(&index)
@@ -351,6 +403,7 @@ impl Plan {
                 table: 0,
             });
             docs.push(text);
+            stiffness_ids.push(stiffness_id);
         }
         // 3. Lane values against the operating rules.
         for a in &axes[structural..] {
@@ -370,18 +423,41 @@ impl Plan {
             min_ratio = min_ratio.min(p.speed_ratio(&c.pair));
         }
         let schedule = Schedule::resolve(&file.case_doc_integration()?, min_ratio)?;
-        // 5. Node tables, one per distinct pair.
+        // 5. Node tables, one per distinct pair (found by hash: a relief grid has thousands).
         let mut tables: Vec<NodeTable> = Vec::new();
-        for c in &mut combos {
-            let t = c.pair.node_table(schedule.steps_per_mesh)?;
-            c.table = match tables.iter().position(|x| *x == t) {
-                Some(i) => i as u32,
+        let mut by_hash: std::collections::HashMap<u64, Vec<u32>> = Default::default();
+        let mut kappa: std::collections::HashMap<usize, NodeTable> = Default::default();
+        for (c, &sid) in combos.iter_mut().zip(&stiffness_ids) {
+            let t = if sid == usize::MAX {
+                c.pair.node_table(schedule.steps_per_mesh)?
+            } else {
+                if !kappa.contains_key(&sid) {
+                    kappa.insert(sid, c.pair.kappa_table(schedule.steps_per_mesh)?);
+                }
+                c.pair
+                    .node_table_with(schedule.steps_per_mesh, kappa.get(&sid))?
+            };
+            let h = {
+                use std::hash::{Hash, Hasher};
+                let mut h = std::collections::hash_map::DefaultHasher::new();
+                for x in &t.data {
+                    x.to_bits().hash(&mut h);
+                }
+                t.slots.hash(&mut h);
+                h.finish()
+            };
+            let same = by_hash.entry(h).or_default();
+            c.table = match same.iter().find(|&&i| tables[i as usize] == t) {
+                Some(&i) => i,
                 None => {
                     tables.push(t);
-                    (tables.len() - 1) as u32
+                    let i = (tables.len() - 1) as u32;
+                    same.push(i);
+                    i
                 }
             };
         }
+        let combos_have_modification = combos.iter().any(|c| c.pair.modification.is_some());
         let mut plan = Plan {
             continuation: file.continuation,
             chunk_lanes: 0,
@@ -395,6 +471,7 @@ impl Plan {
             lane_points,
             speeds,
             plan_sha256: String::new(),
+            static_te: modification_axes || combos_have_modification,
         };
         plan.chunk_lanes = plan
             .file

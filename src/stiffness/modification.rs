@@ -1,0 +1,297 @@
+//! Profile modifications of a spur pair (`[modification]`): tip and root relief per gear, and
+//! the unloaded gap they open between the flanks of a tooth pair along the path of contact.
+//!
+//! Coordinates: s is the contact position on the path of contact measured from A (start of
+//! engagement, the wheel's tip), 0 ≤ s ≤ g_α; the pinion drives, so contact runs A → E.
+//! - pinion tip relief acts at the end of the path: g_α − L_a1 ≤ s ≤ g_α, C_a1·(u)^p with
+//!   u = (s − (g_α − L_a1))/L_a1;
+//! - wheel tip relief at the start: 0 ≤ s ≤ L_a2, u = (L_a2 − s)/L_a2;
+//! - root relief is the mirror image on the mating flank: the pinion's root meets the wheel's
+//!   tip at A (zone 0 ≤ s ≤ L_f1), the wheel's root meets the pinion's tip at E
+//!   (g_α − L_f2 ≤ s ≤ g_α).
+//!
+//! The gap of a pair at s is the sum of the four reliefs (each measured normal to the involute in
+//! the transverse plane, i.e. along the line of action). A relief *delays* contact: a pair with
+//! gap e carries load only once the approach x exceeds e. In the dynamics' node table (where a
+//! per-slot value e_j enters as g(q + e_j), the convention of a user `ste_table`) the relief
+//! therefore enters as −gap.
+//!
+//! Lengths are roll lengths on the path of contact (not radial heights); `"long"` is
+//! (ε_α − 1)·p_b (to the nearer point of single contact, B or D) and `"short"` half of that.
+
+use crate::error::{Error, Result};
+use crate::geometry::PairGeometry;
+use serde::{Deserialize, Serialize};
+
+/// A value given once for both gears or as `[pinion, wheel]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum PerGear<T> {
+    /// `[pinion, wheel]`.
+    Each([T; 2]),
+    /// One value for both gears.
+    Both(T),
+}
+
+impl<T: Copy> PerGear<T> {
+    /// `[pinion, wheel]`.
+    pub fn get(&self) -> [T; 2] {
+        match *self {
+            PerGear::Each(v) => v,
+            PerGear::Both(v) => [v, v],
+        }
+    }
+}
+
+/// A relief length: millimetres on the path of contact, or `"long"` / `"short"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ReliefLength {
+    /// Length on the path of contact \[mm\].
+    Mm(f64),
+    /// `"long"` or `"short"`.
+    Named(NamedLength),
+}
+
+/// The named relief lengths.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NamedLength {
+    /// L = (ε_α − 1)·p_b: the relief starts at the point of single contact.
+    Long,
+    /// L = (ε_α − 1)·p_b / 2.
+    Short,
+}
+
+/// The relief shape: C(u) = C·u^p.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReliefShape {
+    /// p = 1.
+    #[default]
+    Linear,
+    /// p = 2 (tangent to the involute at the start of the relief).
+    Parabolic,
+}
+
+/// `[modification]`: profile relief per gear. Amounts in µm, lengths in mm on the path of
+/// contact (or `"long"`/`"short"`); a length left out with an amount given means `"long"`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModificationSpec {
+    /// Tip relief C_a \[µm\], `[pinion, wheel]` or one value for both.
+    pub tip_relief_um: Option<PerGear<f64>>,
+    /// Tip relief length L_a on the path of contact \[mm\] or `"long"`/`"short"`.
+    pub tip_relief_length_mm: Option<PerGear<ReliefLength>>,
+    /// `"linear"` (default) or `"parabolic"`, for tip and root relief.
+    pub relief_shape: Option<ReliefShape>,
+    /// Root relief C_f \[µm\].
+    pub root_relief_um: Option<PerGear<f64>>,
+    /// Root relief length L_f on the path of contact \[mm\] or `"long"`/`"short"`.
+    pub root_relief_length_mm: Option<PerGear<ReliefLength>>,
+}
+
+/// One relief, resolved: amount \[µm\], length on the path \[m\], exponent p.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Relief {
+    /// Material removed at the end of the flank \[µm\].
+    pub amount_um: f64,
+    /// Length of the relief zone on the path of contact \[m\].
+    pub length_m: f64,
+    /// Shape exponent p (1 linear, 2 parabolic).
+    pub exponent: i32,
+}
+
+impl Relief {
+    const NONE: Relief = Relief {
+        amount_um: 0.0,
+        length_m: 0.0,
+        exponent: 1,
+    };
+
+    /// The relief at depth `d` \[m\] into the zone (d = 0 at the zone's start, L at the flank's end).
+    fn at_depth(&self, d: f64) -> f64 {
+        if self.amount_um == 0.0 || d <= 0.0 {
+            return 0.0;
+        }
+        let u = (d / self.length_m).min(1.0);
+        self.amount_um * if self.exponent == 2 { u * u } else { u }
+    }
+}
+
+/// The profile modifications of a pair, resolved against its geometry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReliefProfile {
+    /// Tip relief `[pinion, wheel]`.
+    pub tip: [Relief; 2],
+    /// Root relief `[pinion, wheel]`.
+    pub root: [Relief; 2],
+    /// Path of contact g_α \[m\].
+    pub path_length_m: f64,
+    /// Base pitch p_b \[m\].
+    pub base_pitch_m: f64,
+}
+
+fn named(field: &str, gear: usize) -> String {
+    format!("modification.{field}[{gear}]")
+}
+
+fn resolve_amounts(field: &str, v: Option<PerGear<f64>>) -> Result<[f64; 2]> {
+    let a = v.map_or([0.0; 2], |v| v.get());
+    for (g, x) in a.iter().enumerate() {
+        if !x.is_finite() || *x < 0.0 {
+            return Err(Error::input(
+                named(field, g),
+                x,
+                "a relief amount is material removed: it must be a finite number >= 0",
+            ));
+        }
+    }
+    Ok(a)
+}
+
+impl ReliefProfile {
+    /// Resolves `spec` for `geom`. Rejects negative or non-finite amounts, lengths ≤ 0 and relief
+    /// zones longer than the path of contact, naming the rule.
+    pub fn resolve(spec: &ModificationSpec, geom: &PairGeometry) -> Result<Self> {
+        let g = geom.line_of_action.length();
+        let pb = geom.base_pitch_m;
+        let long = (geom.contact_ratio - 1.0) * pb;
+        let exponent = match spec.relief_shape.unwrap_or_default() {
+            ReliefShape::Linear => 1,
+            ReliefShape::Parabolic => 2,
+        };
+        let lengths = |field: &str, v: Option<PerGear<ReliefLength>>| -> Result<[f64; 2]> {
+            let l = v.map_or([ReliefLength::Named(NamedLength::Long); 2], |v| v.get());
+            let mut out = [0.0; 2];
+            for gear in 0..2 {
+                out[gear] = match l[gear] {
+                    ReliefLength::Named(NamedLength::Long) => long,
+                    ReliefLength::Named(NamedLength::Short) => 0.5 * long,
+                    ReliefLength::Mm(mm) => {
+                        if !mm.is_finite() || mm <= 0.0 {
+                            return Err(Error::input(
+                                named(field, gear),
+                                mm,
+                                "a relief length must be a finite number > 0 [mm]",
+                            ));
+                        }
+                        if mm * 1e-3 > g * (1.0 + 1e-12) {
+                            return Err(Error::input(
+                                named(field, gear),
+                                mm,
+                                format!(
+                                    "the relief zone must not be longer than the path of contact \
+                                     g_alpha = {:.4} mm",
+                                    g * 1e3
+                                ),
+                            ));
+                        }
+                        mm * 1e-3
+                    }
+                };
+            }
+            Ok(out)
+        };
+        let tip_c = resolve_amounts("tip_relief_um", spec.tip_relief_um)?;
+        let root_c = resolve_amounts("root_relief_um", spec.root_relief_um)?;
+        let tip_l = lengths("tip_relief_length_mm", spec.tip_relief_length_mm)?;
+        let root_l = lengths("root_relief_length_mm", spec.root_relief_length_mm)?;
+        let mk = |c: [f64; 2], l: [f64; 2]| {
+            std::array::from_fn(|i| Relief {
+                amount_um: c[i],
+                length_m: l[i],
+                exponent,
+            })
+        };
+        Ok(ReliefProfile {
+            tip: mk(tip_c, tip_l),
+            root: mk(root_c, root_l),
+            path_length_m: g,
+            base_pitch_m: pb,
+        })
+    }
+
+    /// No modification (every gap zero).
+    pub fn none(geom: &PairGeometry) -> Self {
+        ReliefProfile {
+            tip: [Relief::NONE; 2],
+            root: [Relief::NONE; 2],
+            path_length_m: geom.line_of_action.length(),
+            base_pitch_m: geom.base_pitch_m,
+        }
+    }
+
+    /// True when every relief amount is zero.
+    pub fn is_zero(&self) -> bool {
+        self.tip.iter().chain(&self.root).all(|r| r.amount_um == 0.0)
+    }
+
+    /// The tip relief amounts C_a `[pinion, wheel]` \[µm\] (what ISO 6336-1's K_v calls C_a).
+    pub fn tip_relief_um(&self) -> [f64; 2] {
+        [self.tip[0].amount_um, self.tip[1].amount_um]
+    }
+
+    /// The unloaded gap of a tooth pair in contact at `s` \[m\] from A \[µm\] (clamped to the
+    /// path of contact, so a slot just outside it keeps its end value).
+    pub fn gap_um(&self, s: f64) -> f64 {
+        let g = self.path_length_m;
+        let s = s.clamp(0.0, g);
+        let [tp, tw] = self.tip;
+        let [rp, rw] = self.root;
+        tp.at_depth(s - (g - tp.length_m))
+            + tw.at_depth(tw.length_m - s)
+            + rp.at_depth(rp.length_m - s)
+            + rw.at_depth(s - (g - rw.length_m))
+    }
+
+    /// The gap of each slot at mesh phase `phase` (slot j at s = (φ + j)·p_b from A) \[µm\].
+    pub fn slot_gaps_um(&self, phase: f64) -> [f64; super::MAX_PAIRS] {
+        std::array::from_fn(|j| self.gap_um((phase + j as f64) * self.base_pitch_m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn profile(c: [f64; 2], l: [f64; 2], p: i32) -> ReliefProfile {
+        ReliefProfile {
+            tip: std::array::from_fn(|i| Relief {
+                amount_um: c[i],
+                length_m: l[i],
+                exponent: p,
+            }),
+            root: [Relief::NONE; 2],
+            path_length_m: 1.6,
+            base_pitch_m: 1.0,
+        }
+    }
+
+    #[test]
+    fn linear_and_parabolic_relief_shapes() {
+        let r = profile([2.0, 3.0], [0.6, 0.3], 1);
+        assert_eq!(r.gap_um(0.8), 0.0);
+        assert!((r.gap_um(1.6) - 2.0).abs() < 1e-12);
+        assert!((r.gap_um(1.3) - 1.0).abs() < 1e-12);
+        assert!((r.gap_um(0.0) - 3.0).abs() < 1e-12);
+        assert!((r.gap_um(0.15) - 1.5).abs() < 1e-12);
+        assert!((r.gap_um(2.0) - 2.0).abs() < 1e-12, "clamped beyond E");
+        let q = profile([2.0, 0.0], [0.6, 0.3], 2);
+        assert!((q.gap_um(1.3) - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn per_gear_values_parse() {
+        let m: ModificationSpec = toml::from_str(
+            "tip_relief_um = 12\ntip_relief_length_mm = [\"long\", 1.5]\nrelief_shape = \"parabolic\"",
+        )
+        .unwrap();
+        assert_eq!(m.tip_relief_um.unwrap().get(), [12.0, 12.0]);
+        assert_eq!(
+            m.tip_relief_length_mm.unwrap().get(),
+            [ReliefLength::Named(NamedLength::Long), ReliefLength::Mm(1.5)]
+        );
+        assert!(toml::from_str::<ModificationSpec>("tip_relief = 1").is_err());
+    }
+}
