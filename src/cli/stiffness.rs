@@ -6,8 +6,8 @@ use gearsweep::export::stiffness_plot::{draw_stiffness_plot_with_lte, plot_forma
 use gearsweep::geometry::{validate_material, PairGeometry};
 use gearsweep::model::{resolve_mass, CaseFile, MassResolution};
 use gearsweep::stiffness::{
-    analytical_table, iso6336_method_b, AnalyticalModel, Iso6336Stiffness, LoadedTe, MeshStiffnessTable,
-    ReliefProfile, MAX_PAIRS,
+    analytical_table, iso6336_method_b, AnalyticalModel, Iso6336Stiffness, LoadedTe,
+    MeshStiffnessTable, ReliefProfile, MAX_PAIRS,
 };
 use serde_json::json;
 use std::path::PathBuf;
@@ -90,7 +90,11 @@ pub fn compute(args: &Args) -> Result<StiffnessReport> {
         None => None,
         Some(w) => {
             if !w.is_finite() || w < 0.0 {
-                return Err(Error::input("--load", w, "must be a finite number >= 0 [N/mm]"));
+                return Err(Error::input(
+                    "--load",
+                    w,
+                    "must be a finite number >= 0 [N/mm]",
+                ));
             }
             let n = table.len();
             let model = AnalyticalModel::new(&geometry, &material)?;
@@ -106,10 +110,7 @@ pub fn compute(args: &Args) -> Result<StiffnessReport> {
             };
             let e = |phase: f64| relief.slot_gaps_um(phase);
             let force = w * geometry.spec.face_width_mm;
-            Some((
-                LoadedTe::solve(&k, &e, force, n, geometry.contact_ratio),
-                w,
-            ))
+            Some((LoadedTe::solve(&k, &e, force, n, geometry.contact_ratio), w))
         }
     };
     Ok(StiffnessReport {

@@ -114,7 +114,7 @@ impl Figure for StiffnessPlot<'_> {
             None => render(root, self.geom, self.table),
             Some((lte, load)) => {
                 let (top, bottom) = root.split_vertically(650);
-                render(top, self.geom, self.table)?;
+                render_panel(&top, self.geom, self.table)?;
                 render_lte(bottom, self.geom, lte, load)
             }
         }
@@ -217,10 +217,24 @@ fn render<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
+    render_panel(&root, geom, table)?;
+    root.present()?;
+    Ok(())
+}
+
+/// The stiffness panel, not yet presented (the SVG backend writes its file on `present`).
+fn render_panel<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    geom: &PairGeometry,
+    table: &MeshStiffnessTable,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
     root.fill(&WHITE)?;
     let ae = geom.line_of_action.length() * 1e3;
     let ymax = (table.max() * 1e-6 * 1.18 / 50.0).ceil() * 50.0;
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(root)
         .caption(title(geom), (FONT_FAMILY, 22))
         .margin(18)
         .x_label_area_size(55)
@@ -246,7 +260,6 @@ where
         .border_style(BLACK)
         .label_font((FONT_FAMILY, 16))
         .draw()?;
-    root.present()?;
     Ok(())
 }
 

@@ -258,7 +258,13 @@ impl PairModel {
     /// LTE summary at `load_n_per_mm` over [`REFERENCE_SAMPLES`] phases, computed once per load.
     pub fn static_te(&self, load_n_per_mm: f64) -> LteSummary {
         let key = load_n_per_mm.to_bits();
-        if let Some(s) = self.static_te.0.lock().ok().and_then(|c| c.get(&key).copied()) {
+        if let Some(s) = self
+            .static_te
+            .0
+            .lock()
+            .ok()
+            .and_then(|c| c.get(&key).copied())
+        {
             return s;
         }
         let s = self

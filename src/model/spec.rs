@@ -276,9 +276,9 @@ impl CaseFile {
             return Ok(self.spec.modification.clone());
         }
         match &self.spec.pair {
-            Some(PairRef::Path(rel)) => {
-                Ok(CaseFile::load(&self.base_dir.join(rel), &[])?.spec.modification)
-            }
+            Some(PairRef::Path(rel)) => Ok(CaseFile::load(&self.base_dir.join(rel), &[])?
+                .spec
+                .modification),
             _ => Ok(None),
         }
     }

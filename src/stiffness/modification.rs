@@ -224,7 +224,10 @@ impl ReliefProfile {
 
     /// True when every relief amount is zero.
     pub fn is_zero(&self) -> bool {
-        self.tip.iter().chain(&self.root).all(|r| r.amount_um == 0.0)
+        self.tip
+            .iter()
+            .chain(&self.root)
+            .all(|r| r.amount_um == 0.0)
     }
 
     /// The tip relief amounts C_a `[pinion, wheel]` \[µm\] (what ISO 6336-1's K_v calls C_a).
@@ -290,7 +293,10 @@ mod tests {
         assert_eq!(m.tip_relief_um.unwrap().get(), [12.0, 12.0]);
         assert_eq!(
             m.tip_relief_length_mm.unwrap().get(),
-            [ReliefLength::Named(NamedLength::Long), ReliefLength::Mm(1.5)]
+            [
+                ReliefLength::Named(NamedLength::Long),
+                ReliefLength::Mm(1.5)
+            ]
         );
         assert!(toml::from_str::<ModificationSpec>("tip_relief = 1").is_err());
     }
