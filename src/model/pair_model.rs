@@ -214,6 +214,16 @@ impl PairModel {
         self.ste.is_some() || self.modification.as_ref().is_some_and(|m| !m.is_zero())
     }
 
+    /// True when the stiffness is given per tooth pair (the analytical model, or a table with
+    /// more than one slot in use); a constant or slot-0-only stiffness is a mesh total.
+    fn per_pair_stiffness(&self) -> bool {
+        match &self.source {
+            StiffnessSource::Analytical => true,
+            StiffnessSource::Constant(_) => false,
+            StiffnessSource::Table(t) => t.pairs() > 1,
+        }
+    }
+
     /// Unloaded gap of each slot at `phase` \[µm\]: the profile relief minus a user STE table's
     /// value (an STE table's e_j enters the kernels as g(q + e_j), a relief delays contact).
     pub fn slot_gaps_um(&self, phase: f64) -> [f64; MAX_PAIRS] {
@@ -355,6 +365,7 @@ impl PairModel {
         steps_per_mesh: u32,
         kappa: Option<&NodeTable>,
     ) -> Result<NodeTable> {
+        let e = |phase: f64| self.slot_gaps_um(phase).map(|g| -g);
         if !self.has_slot_gaps() {
             let k = self.slot_stiffness_fn()?;
             return Ok(NodeTable::build(
@@ -364,7 +375,16 @@ impl PairModel {
                 &|_| [0.0; MAX_PAIRS],
             ));
         }
-        let e = |phase: f64| self.slot_gaps_um(phase).map(|g| -g);
+        if !self.per_pair_stiffness() {
+            // A constant or slot-0-only stiffness has no pairs to keep apart: slot by slot.
+            let k = self.slot_stiffness_fn()?;
+            return Ok(NodeTable::build(
+                steps_per_mesh,
+                self.mean_stiffness_n_per_m,
+                &*k,
+                &e,
+            ));
+        }
         let mut t = match kappa {
             Some(t) => t.clone(),
             None => self.kappa_table(steps_per_mesh)?,
@@ -372,9 +392,7 @@ impl PairModel {
         let nodes = t.data.len() / NODE_STRIDE;
         for n in 0..nodes {
             let en = e(n as f64 / nodes as f64);
-            for j in 0..MAX_PAIRS {
-                t.data[n * NODE_STRIDE + 3 + j] = en[j];
-            }
+            t.data[n * NODE_STRIDE + 3..n * NODE_STRIDE + 3 + MAX_PAIRS].copy_from_slice(&en);
         }
         Ok(t)
     }

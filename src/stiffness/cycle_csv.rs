@@ -96,14 +96,20 @@ pub(crate) fn check_uniform_phases(field: &str, phase: &[f64]) -> Result<()> {
 /// j + 1 (the slot labels shift by one pair at φ = 1 → 0). The last slot holds its value there.
 /// Interpolating slot j into row 0's slot j instead would blend two different pairs (the one
 /// leaving single contact and the one entering at A) exactly where profile relief acts.
+///
+/// A table that uses slot 0 only (a total stiffness, or one STE for the mesh) has no per-pair
+/// meaning: it is interpolated slot by slot, as a periodic function of the phase.
 pub(crate) fn periodic_lerp<const K: usize>(rows: &[[f64; K]], phase: f64) -> [f64; K] {
     let n = rows.len();
     let p = phase.rem_euclid(1.0) * n as f64;
     let i0 = (p.floor() as usize).min(n - 1);
     let w = p - i0 as f64;
     let a = rows[i0];
+    let per_pair = || rows.iter().any(|r| r[1..].iter().any(|v| *v != 0.0));
     let b: [f64; K] = if i0 + 1 < n {
         rows[i0 + 1]
+    } else if !per_pair() {
+        rows[0]
     } else {
         std::array::from_fn(|j| if j + 1 < K { rows[0][j + 1] } else { a[j] })
     };

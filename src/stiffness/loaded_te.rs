@@ -17,8 +17,8 @@ use super::MAX_PAIRS;
 pub fn solve_load_sharing(k: &[f64], e: &[f64], load: f64) -> f64 {
     let mut idx: [usize; 8] = [0; 8];
     let mut n = 0;
-    for j in 0..k.len().min(8) {
-        if k[j] > 0.0 {
+    for (j, &kj) in k.iter().enumerate().take(8) {
+        if kj > 0.0 {
             idx[n] = j;
             n += 1;
         }

@@ -428,7 +428,7 @@ pub const SWEEPABLE: &[KeyInfo] = &[
         "modification.tip_relief_um",
         [col(
             "tip_relief_um",
-            "tip relief C_a [µm]",
+            "tip relief [µm]",
             "tip relief amount of both gears"
         )],
         Structural,

@@ -431,8 +431,8 @@ impl Plan {
             let t = if sid == usize::MAX {
                 c.pair.node_table(schedule.steps_per_mesh)?
             } else {
-                if !kappa.contains_key(&sid) {
-                    kappa.insert(sid, c.pair.kappa_table(schedule.steps_per_mesh)?);
+                if let std::collections::hash_map::Entry::Vacant(v) = kappa.entry(sid) {
+                    v.insert(c.pair.kappa_table(schedule.steps_per_mesh)?);
                 }
                 c.pair
                     .node_table_with(schedule.steps_per_mesh, kappa.get(&sid))?
