@@ -162,11 +162,13 @@ pub fn reduced_mass_kg_per_mm(
 }
 
 impl IsoPair {
-    /// Resolves `[iso6336]` for a pair.
+    /// Resolves `[iso6336]` for a pair; C_a is `tip_relief_um` when given, else
+    /// `modelled_tip_relief_um` (the pair's modelled tip relief), else ISO's C_ay.
     pub fn new(
         spec: &Iso6336Spec,
         geom: &PairGeometry,
         material: &MaterialSpec,
+        modelled_tip_relief_um: Option<f64>,
     ) -> crate::error::Result<Self> {
         use crate::error::Error;
         let s = &geom.spec;
@@ -224,7 +226,10 @@ impl IsoPair {
             face_width_mm: s.face_width_mm,
             f_pb_eff: f_pb,
             f_fa_eff: f_fa,
-            c_a: spec.tip_relief_um.unwrap_or_else(|| c_ay(sigma)),
+            c_a: spec
+                .tip_relief_um
+                .or(modelled_tip_relief_um)
+                .unwrap_or_else(|| c_ay(sigma)),
             b_k_one,
             k_a: spec.application_factor.unwrap_or(1.0),
         })

@@ -37,6 +37,9 @@ pub struct CaseSpec {
     /// ISO 6336-1 Method B inputs for the `kv_iso6336` columns (none: those cells are empty).
     #[serde(default)]
     pub iso6336: Option<super::iso_kv::Iso6336Spec>,
+    /// Profile modifications (tip/root relief); default: the referenced pair file's, or none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modification: Option<crate::stiffness::ModificationSpec>,
 }
 
 /// `pair = "pairs/gp1.toml"` or an inline `[pair]` table.
@@ -286,6 +289,19 @@ impl CaseFile {
                     )),
                 }
             }
+        }
+    }
+
+    /// The `[modification]` table: this file's, else the referenced pair file's, else none.
+    pub fn modification_spec(&self) -> Result<Option<crate::stiffness::ModificationSpec>> {
+        if self.spec.modification.is_some() {
+            return Ok(self.spec.modification.clone());
+        }
+        match &self.spec.pair {
+            Some(PairRef::Path(rel)) => Ok(CaseFile::load(&self.base_dir.join(rel), &[])?
+                .spec
+                .modification),
+            _ => Ok(None),
         }
     }
 
