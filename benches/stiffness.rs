@@ -13,6 +13,7 @@ fn gp1() -> PairSpec {
         profile_shift: [0.8, -0.66],
         pressure_angle_deg: 20.0,
         face_width_mm: 12.0,
+        helix_angle_deg: 0.0,
         center_distance_mm: None,
         addendum_coeff: 1.0,
         dedendum_coeff: 1.25,

@@ -52,6 +52,9 @@ struct Report<'a> {
     equivalent_mass_kg: f64,
     backlash_um: f64,
     load_n_per_mm: f64,
+    /// Helical pairs only: the normal force per face width F_bn/b = (F_bt/b)/cos β_b.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    normal_load_n_per_mm: Option<f64>,
     damping_ratio: f64,
 }
 
@@ -71,6 +74,7 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         equivalent_mass_kg: case.pair.mass.equivalent_mass_kg,
         backlash_um: case.point.backlash_um,
         load_n_per_mm: case.point.load_n_per_mm,
+        normal_load_n_per_mm: normal_load(&case),
         damping_ratio: case.point.damping_ratio,
     };
     if let Some(dir) = &args.out {
@@ -96,6 +100,13 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     Ok(super::Outcome::Done)
 }
 
+/// F_bn/b of a helical pair (`load_n_per_mm` is the transverse F_bt/b); None for spur.
+fn normal_load(case: &Case) -> Option<f64> {
+    let g = &case.pair.geometry;
+    g.is_helical()
+        .then(|| case.point.load_n_per_mm * g.normal_force_factor())
+}
+
 fn summary(case: &Case, m: &Metrics, note: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "case: {}   engine: {note}", case.file.path.display());
@@ -119,6 +130,17 @@ fn summary(case: &Case, m: &Metrics, note: &str) -> String {
         case.schedule.transient_mesh_cycles,
         case.schedule.record_mesh_cycles
     );
+    if let Some(f) = normal_load(case) {
+        let g = &case.pair.geometry;
+        let _ = writeln!(
+            s,
+            "helical β = {}° (β_b = {:.4}°): F_bt/b = {} N/mm along the transverse line of action, \
+             normal force F_bn/b = F_bt/(b cos β_b) = {f:.4} N/mm",
+            g.spec.helix_angle_deg,
+            g.base_helix_angle_rad.to_degrees(),
+            case.point.load_n_per_mm
+        );
+    }
     let _ = writeln!(
         s,
         "x_d: mean {:.4} µm  rms {:.4} µm  pp {:.4} µm  [min {:.4}, max {:.4}]",

@@ -89,6 +89,12 @@ pub fn to_json(r: &StiffnessReport) -> serde_json::Value {
         "profile_shift": g.spec.profile_shift,
         "face_width_mm": g.spec.face_width_mm,
         "contact_ratio": g.contact_ratio,
+        "helix_angle_deg": g.spec.helix_angle_deg,
+        "base_helix_angle_deg": g.base_helix_angle_rad.to_degrees(),
+        "transverse_module_mm": mm(g.transverse_module_m),
+        "transverse_pressure_angle_deg": g.transverse_pressure_angle_rad.to_degrees(),
+        "overlap_ratio": g.overlap_ratio,
+        "total_contact_ratio": g.total_contact_ratio,
         "working_pressure_angle_deg": g.working_pressure_angle_rad.to_degrees(),
         "center_distance_mm": mm(g.center_distance_m),
         "zero_backlash_center_distance_mm": mm(g.zero_backlash_center_distance_m),
@@ -108,6 +114,7 @@ pub fn to_json(r: &StiffnessReport) -> serde_json::Value {
             "mean": r.table.mean() * 1e-6,
             "max": r.table.max() * 1e-6,
             "min": r.table.min() * 1e-6,
+            "ripple": r.table.ripple(),
         },
         "iso6336": {
             "theoretical_single_n_per_mm_um": r.iso.theoretical_single_n_per_mm_um,
@@ -130,17 +137,41 @@ pub fn summary(r: &StiffnessReport) -> String {
     let mm = |v: f64| v * 1e3;
     let mut o = String::new();
     use std::fmt::Write;
-    let _ = writeln!(
-        o,
-        "spur pair z = {}/{}, m = {} mm, x = {}/{}, b = {} mm, α = {}°",
-        s.teeth[0],
-        s.teeth[1],
-        s.module_mm,
-        s.profile_shift[0],
-        s.profile_shift[1],
-        s.face_width_mm,
-        s.pressure_angle_deg
-    );
+    if g.is_helical() {
+        let _ = writeln!(
+            o,
+            "helical pair z = {}/{}, m_n = {} mm, x = {}/{}, b = {} mm, α_n = {}°, β = {}°",
+            s.teeth[0],
+            s.teeth[1],
+            s.module_mm,
+            s.profile_shift[0],
+            s.profile_shift[1],
+            s.face_width_mm,
+            s.pressure_angle_deg,
+            s.helix_angle_deg
+        );
+        let _ = writeln!(
+            o,
+            "  transverse            m_t = {:.4} mm, α_t = {:.4}°, β_b = {:.4}°; ε_β = {:.4}, ε_γ = {:.4}",
+            mm(g.transverse_module_m),
+            g.transverse_pressure_angle_rad.to_degrees(),
+            g.base_helix_angle_rad.to_degrees(),
+            g.overlap_ratio,
+            g.total_contact_ratio
+        );
+    } else {
+        let _ = writeln!(
+            o,
+            "spur pair z = {}/{}, m = {} mm, x = {}/{}, b = {} mm, α = {}°",
+            s.teeth[0],
+            s.teeth[1],
+            s.module_mm,
+            s.profile_shift[0],
+            s.profile_shift[1],
+            s.face_width_mm,
+            s.pressure_angle_deg
+        );
+    }
     let _ = writeln!(
         o,
         "  centre distance a_w   {:.4} mm (zero-backlash {:.4} mm), α_w = {:.4}°, backlash {:.2} µm",

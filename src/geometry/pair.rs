@@ -1,4 +1,23 @@
-//! Resolved geometry of an external spur pair (ISO 21771 conventions, pinion driving).
+//! Resolved geometry of an external spur or helical pair (ISO 21771 conventions, pinion
+//! driving).
+//!
+//! # Helical pairs (β > 0)
+//! `module_mm` is the normal module m_n and `pressure_angle_deg` the normal pressure angle α_n
+//! of the basic rack; everything in the transverse plane follows ISO 21771:
+//! ```text
+//! α_t = atan(tan α_n / cos β)    m_t = m_n / cos β    d = z m_t    d_b = d cos α_t
+//! β_b = asin(sin β cos α_n)      p_bt = π m_t cos α_t
+//! inv α_wt = inv α_t + 2 tan α_n (x1 + x2)/(z1 + z2)    a_w0 = a cos α_t / cos α_wt
+//! d_a = d + 2 m_n (h_aP* + x [− k])    d_f = d − 2 m_n (h_fP* − x)
+//! ε_α = g_α / p_bt    ε_β = b sin β / (π m_n)    ε_γ = ε_α + ε_β    z_n = z / (cos² β_b cos β)
+//! ```
+//! The rules below use the helical forms: undercut and the form circle on the transverse
+//! generating line of action (`ρ_F = r sin α_t − m_n(h_FfP* − x)/sin α_t`, which is the
+//! virtual-spur-gear undercut limit `x ≥ h_FfP* − z sin²α_t/(2 cos β)`), the pointed-tooth rule on
+//! the **normal** tip thickness `s_an = s_at cos β_a` (`tan β_a = tan β · d_a/d`), tip
+//! interference and ε_α on the transverse path of contact. With β = 0 every expression reduces
+//! to the spur one exactly (α_t is taken as α itself, not atan(tan α), so spur results are
+//! bit-for-bit those of the spur code). β outside 0 ≤ β ≤ 45° is rejected.
 //!
 //! # Conventions and choices
 //! - **Working pressure angle** from `inv α_w0 = inv α + 2 tan α (x1 + x2)/(z1 + z2)` (zero
@@ -71,18 +90,37 @@ pub struct GeometryOptions {
     pub tip_shortening: bool,
 }
 
-/// Resolved geometry of a spur pair (SI units). Arrays are \[pinion, wheel\].
+/// Largest helix angle accepted \[deg\] (the slice model's axial-force neglect and the ISO
+/// 6336-1 fits are not meant for more).
+pub const MAX_HELIX_ANGLE_DEG: f64 = 45.0;
+
+/// Resolved geometry of a spur or helical pair (SI units). Arrays are \[pinion, wheel\].
+/// Pitches, radii, angles and the line of action are transverse (for β = 0 the spur values).
 #[derive(Debug, Clone)]
 pub struct PairGeometry {
     /// The input it was built from.
     pub spec: PairSpec,
-    /// Module m \[m\].
+    /// Normal module m_n \[m\] (spur: the module m).
     pub module_m: f64,
-    /// Pressure angle of the basic rack α \[rad\].
+    /// Normal pressure angle of the basic rack α_n \[rad\].
     pub pressure_angle_rad: f64,
-    /// Reference radii r = m z/2 \[m\].
+    /// Helix angle at the reference circle β \[rad\].
+    pub helix_angle_rad: f64,
+    /// Base helix angle β_b = asin(sin β cos α_n) \[rad\].
+    pub base_helix_angle_rad: f64,
+    /// Transverse module m_t = m_n / cos β \[m\].
+    pub transverse_module_m: f64,
+    /// Transverse pressure angle α_t = atan(tan α_n / cos β) \[rad\] (α itself for β = 0).
+    pub transverse_pressure_angle_rad: f64,
+    /// Overlap ratio ε_β = b sin β / (π m_n).
+    pub overlap_ratio: f64,
+    /// Total contact ratio ε_γ = ε_α + ε_β.
+    pub total_contact_ratio: f64,
+    /// Virtual tooth numbers z_n = z / (cos² β_b cos β).
+    pub virtual_teeth: [f64; 2],
+    /// Reference radii r = m_t z/2 \[m\].
     pub reference_radius_m: [f64; 2],
-    /// Base radii r_b = r cos α \[m\].
+    /// Base radii r_b = r cos α_t \[m\].
     pub base_radius_m: [f64; 2],
     /// Tip radii r_a \[m\] (tip shortening applied only with [`GeometryOptions::tip_shortening`]).
     pub tip_radius_m: [f64; 2],
@@ -92,13 +130,14 @@ pub struct PairGeometry {
     pub form_radius_m: [f64; 2],
     /// Bore radii r_int \[m\] (input or `DEFAULT_BORE_TO_ROOT_RATIO`·r_f).
     pub bore_radius_m: [f64; 2],
-    /// Half the angular tooth thickness on the base circle, α2 = π/(2z) + inv α + 2x tan α/z \[rad\].
+    /// Half the angular (transverse) tooth thickness on the base circle,
+    /// α2 = π/(2z) + inv α_t + 2x tan α_n/z \[rad\].
     pub base_half_angle_rad: [f64; 2],
-    /// Normal tooth thickness at the tip circle s_a \[m\].
+    /// Normal tooth thickness at the tip circle s_an = s_at cos β_a \[m\] (spur: s_a).
     pub tip_thickness_m: [f64; 2],
     /// Tip clearance a_w − r_a(i) − r_f(mate) \[m\].
     pub tip_clearance_m: [f64; 2],
-    /// Base pitch p_b = π m cos α \[m\].
+    /// Transverse base pitch p_bt = π m_t cos α_t \[m\] (spur: p_b = π m cos α).
     pub base_pitch_m: f64,
     /// Transverse contact ratio ε_α.
     pub contact_ratio: f64,
@@ -106,9 +145,9 @@ pub struct PairGeometry {
     pub center_distance_m: f64,
     /// Zero-backlash working centre distance a_w0 \[m\].
     pub zero_backlash_center_distance_m: f64,
-    /// Standard centre distance a = m(z1 + z2)/2 \[m\].
+    /// Standard centre distance a = m_t(z1 + z2)/2 \[m\].
     pub reference_center_distance_m: f64,
-    /// Working pressure angle α_w \[rad\].
+    /// Working (transverse) pressure angle α_wt \[rad\].
     pub working_pressure_angle_rad: f64,
     /// Tip-shortening coefficient k = (x1 + x2) − y of the zero-backlash mesh (≥ 0).
     pub tip_shortening_coeff: f64,
@@ -179,25 +218,47 @@ impl PairGeometry {
         if let Some(c) = spec.center_distance_mm {
             require_positive("pair.center_distance_mm", c)?;
         }
+        let beta_deg = spec.helix_angle_deg;
+        if !(0.0..=MAX_HELIX_ANGLE_DEG).contains(&beta_deg) {
+            return Err(Error::input(
+                "pair.helix_angle_deg",
+                beta_deg,
+                format!(
+                    "helix angle range: must satisfy 0 <= β <= {MAX_HELIX_ANGLE_DEG} degrees \
+                     (0 = spur; one β for both gears, opposite hands)"
+                ),
+            ));
+        }
+        let beta = beta_deg.to_radians();
+        let (sb, cb) = (beta.sin(), beta.cos());
+        // Transverse pressure angle; exactly α for a spur pair (atan(tan α) need not be α).
+        let alpha_t = if beta == 0.0 {
+            alpha
+        } else {
+            (ta / cb).atan()
+        };
+        let (sat, cat) = (alpha_t.sin(), alpha_t.cos());
+        let beta_b = (sb * ca).asin();
 
-        let m = spec.module_mm * 1e-3;
+        let mn = spec.module_mm * 1e-3;
+        let m = mn / cb; // transverse module m_t (= m for β = 0)
         let z = [spec.teeth[0] as f64, spec.teeth[1] as f64];
         let x = spec.profile_shift;
         let r = [m * z[0] / 2.0, m * z[1] / 2.0];
-        let rb = [r[0] * ca, r[1] * ca];
+        let rb = [r[0] * cat, r[1] * cat];
         let rf = [
-            r[0] - m * (spec.dedendum_coeff - x[0]),
-            r[1] - m * (spec.dedendum_coeff - x[1]),
+            r[0] - mn * (spec.dedendum_coeff - x[0]),
+            r[1] - mn * (spec.dedendum_coeff - x[1]),
         ];
-        let pb = PI * m * ca;
+        let pb = PI * m * cat;
 
         // ---- undercut / form circle ----
         let h_ffp = spec.dedendum_coeff - spec.tool_tip_radius_coeff * (1.0 - sa); // / m
         let mut rho_f = [0.0; 2];
         for i in 0..2 {
-            rho_f[i] = r[i] * sa - (h_ffp - x[i]) * m / sa;
+            rho_f[i] = r[i] * sat - (h_ffp - x[i]) * mn / sat;
             if rho_f[i] < -1e-12 * m {
-                let x_min = h_ffp - z[i] * sa * sa / 2.0;
+                let x_min = h_ffp - z[i] * sat * sat / (2.0 * cb);
                 return Err(Error::input(
                     format!("pair.profile_shift[{i}]"),
                     x[i],
@@ -222,7 +283,7 @@ impl PairGeometry {
 
         // ---- working pressure angle and centre distance ----
         let a_ref = m * (z[0] + z[1]) / 2.0;
-        let inv_w0 = inv(alpha) + 2.0 * ta * (x[0] + x[1]) / (z[0] + z[1]);
+        let inv_w0 = inv(alpha_t) + 2.0 * ta * (x[0] + x[1]) / (z[0] + z[1]);
         if inv_w0.is_nan() || inv_w0 <= 0.0 {
             return Err(Error::input(
                 "pair.profile_shift",
@@ -231,8 +292,8 @@ impl PairGeometry {
             ));
         }
         let alpha_w0 = inv_inverse(inv_w0);
-        let aw0 = a_ref * ca / alpha_w0.cos();
-        let y = (aw0 - a_ref) / m;
+        let aw0 = a_ref * cat / alpha_w0.cos();
+        let y = (aw0 - a_ref) / mn;
         let k_short = (x[0] + x[1]) - y;
         let aw = match spec.center_distance_mm {
             None => aw0,
@@ -255,7 +316,7 @@ impl PairGeometry {
         let alpha_w = if aw <= aw0 {
             alpha_w0
         } else {
-            (a_ref * ca / aw).acos()
+            (a_ref * cat / aw).acos()
         };
         let backlash = (2.0 * (rb[0] + rb[1]) * (inv(alpha_w) - inv_w0)).max(0.0);
 
@@ -266,11 +327,11 @@ impl PairGeometry {
             0.0
         };
         let ra = [
-            r[0] + m * (spec.addendum_coeff + x[0] - k_applied),
-            r[1] + m * (spec.addendum_coeff + x[1] - k_applied),
+            r[0] + mn * (spec.addendum_coeff + x[0] - k_applied),
+            r[1] + mn * (spec.addendum_coeff + x[1] - k_applied),
         ];
         let alpha2: [f64; 2] =
-            std::array::from_fn(|i| PI / (2.0 * z[i]) + inv(alpha) + 2.0 * x[i] * ta / z[i]);
+            std::array::from_fn(|i| PI / (2.0 * z[i]) + inv(alpha_t) + 2.0 * x[i] * ta / z[i]);
         let mut sa_tip = [0.0; 2];
         for i in 0..2 {
             if ra[i] <= rb[i] {
@@ -284,8 +345,11 @@ impl PairGeometry {
                 ));
             }
             let alpha_a = (rb[i] / ra[i]).acos();
-            sa_tip[i] = 2.0 * ra[i] * (alpha2[i] - inv(alpha_a));
-            if sa_tip[i] < MIN_TIP_THICKNESS_COEFF * m {
+            // Normal tip thickness: the transverse one times cos β_a, tan β_a = tan β · r_a/r
+            // (exactly the transverse one for β = 0).
+            let cos_beta_a = (beta.tan() * ra[i] / r[i]).atan().cos();
+            sa_tip[i] = 2.0 * ra[i] * (alpha2[i] - inv(alpha_a)) * cos_beta_a;
+            if sa_tip[i] < MIN_TIP_THICKNESS_COEFF * mn {
                 return Err(Error::input(
                     format!("pair.profile_shift[{i}]"),
                     x[i],
@@ -294,7 +358,7 @@ impl PairGeometry {
                          {MIN_TIP_THICKNESS_COEFF}·m = {:.4} mm",
                         i + 1,
                         sa_tip[i] * 1e3,
-                        MIN_TIP_THICKNESS_COEFF * m * 1e3
+                        MIN_TIP_THICKNESS_COEFF * mn * 1e3
                     ),
                 ));
             }
@@ -403,10 +467,19 @@ impl PairGeometry {
             ],
         };
 
+        let overlap = spec.face_width_mm * sb / (PI * spec.module_mm);
+        let zn_div = beta_b.cos().powi(2) * cb;
         Ok(Self {
             spec: spec.clone(),
-            module_m: m,
+            module_m: mn,
             pressure_angle_rad: alpha,
+            helix_angle_rad: beta,
+            base_helix_angle_rad: beta_b,
+            transverse_module_m: m,
+            transverse_pressure_angle_rad: alpha_t,
+            overlap_ratio: overlap,
+            total_contact_ratio: eps + overlap,
+            virtual_teeth: [z[0] / zn_div, z[1] / zn_div],
             reference_radius_m: r,
             base_radius_m: rb,
             tip_radius_m: ra,
@@ -439,6 +512,22 @@ impl PairGeometry {
     /// Face width b \[m\].
     pub fn face_width_m(&self) -> f64 {
         self.spec.face_width_mm * 1e-3
+    }
+
+    /// True for a helical pair (β > 0).
+    pub fn is_helical(&self) -> bool {
+        self.helix_angle_rad > 0.0
+    }
+
+    /// Axial stagger of the contact line across the face on the transverse path of contact,
+    /// b·tan β_b = ε_β·p_bt \[m\] (0 for a spur pair).
+    pub fn contact_line_stagger_m(&self) -> f64 {
+        self.face_width_m() * self.base_helix_angle_rad.tan()
+    }
+
+    /// Normal force per transverse line-of-action force, F_bn / F_bt = 1 / cos β_b.
+    pub fn normal_force_factor(&self) -> f64 {
+        1.0 / self.base_helix_angle_rad.cos()
     }
 
     /// Roll distance of the contact point at `position_m` (from T1) on gear `gear` (0 pinion,

@@ -1,4 +1,4 @@
-//! Input description of a spur gear pair (`[pair]`, `[material]`), as read from TOML.
+//! Input description of a spur or helical gear pair (`[pair]`, `[material]`), as read from TOML.
 //! All lengths in the input are millimetres; the library converts to SI.
 
 use serde::{Deserialize, Serialize};
@@ -15,6 +15,9 @@ fn default_dedendum() -> f64 {
 fn default_tip_radius() -> f64 {
     0.38
 }
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
 
 /// `[pair]`: the gear pair's basic data (ISO 21771 symbols in the field docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -22,16 +25,21 @@ fn default_tip_radius() -> f64 {
 pub struct PairSpec {
     /// Tooth numbers \[z1 (pinion), z2 (wheel)\].
     pub teeth: [u32; 2],
-    /// Module m \[mm\].
+    /// Module \[mm\]: the normal module m_n (for a spur pair, β = 0, the module m).
     pub module_mm: f64,
     /// Profile-shift coefficients \[x1, x2\].
     #[serde(default)]
     pub profile_shift: [f64; 2],
-    /// Pressure angle of the basic rack α \[deg\]; default 20°.
+    /// Pressure angle of the basic rack α (normal section, α_n) \[deg\]; default 20°.
     #[serde(default = "default_pressure_angle")]
     pub pressure_angle_deg: f64,
     /// Face width b \[mm\].
     pub face_width_mm: f64,
+    /// Helix angle at the reference circle β \[deg\], 0 ≤ β ≤ 45; default 0 (spur). The pair's
+    /// two gears have opposite hands (external pair); the hand does not change the mesh.
+    /// Omitted from the serialised spec when 0, so a spur pair's document is unchanged.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub helix_angle_deg: f64,
     /// Working centre distance a_w \[mm\]; default: the zero-backlash working centre distance.
     #[serde(default)]
     pub center_distance_mm: Option<f64>,

@@ -145,6 +145,19 @@ impl PairModel {
             geometry.solid_blank_inertia_kg_m2(material)
         })?;
         let ste = match &case.spec.excitation.ste_table {
+            // Helical pairs with ε_γ > 3 share slots between tooth pairs, which is exact only
+            // for equal per-pair gaps (stiffness::helical, "Slots").
+            Some(rel) if geometry.total_contact_ratio > MAX_PAIRS as f64 => {
+                return Err(Error::input(
+                    "excitation.ste_table",
+                    rel.display(),
+                    format!(
+                        "a per-pair STE table needs at most {MAX_PAIRS} tooth pairs in contact \
+                         (ε_γ = {:.4} > {MAX_PAIRS}: tooth pairs share slots)",
+                        geometry.total_contact_ratio
+                    ),
+                ))
+            }
             Some(rel) => Some(SteTable::read_csv(&case.resolve_path(rel))?),
             None => None,
         };
@@ -192,7 +205,8 @@ impl PairModel {
     pub fn slot_stiffness_fn(&self) -> Result<Box<dyn Fn(f64) -> [f64; MAX_PAIRS] + '_>> {
         Ok(match &self.source {
             StiffnessSource::Analytical => {
-                let model = crate::stiffness::AnalyticalModel::new(&self.geometry, &self.material)?;
+                // Spur model, or the helical slice integral (same slots, see stiffness::helical).
+                let model = crate::stiffness::MeshModel::new(&self.geometry, &self.material)?;
                 Box::new(move |phase: f64| model.slot_stiffness(phase))
             }
             StiffnessSource::Constant(k) => {

@@ -183,11 +183,15 @@ impl ToothModel {
             }
         };
         let s = &geom.spec;
+        // The transverse section of the generating rack (module m_t, flank angle α_t): its depth
+        // h_fP = h_fP*·m_n and tip radius ρ_fP = ρ_fP*·m_n are m_t·(h*·cos β); the tip circle's
+        // transverse section is taken as a circle of the same radius (for β = 0: the spur rack).
+        let cb = geom.helix_angle_rad.cos();
         let theta_f = root_half_angle(
             s.teeth[gear] as f64,
-            geom.pressure_angle_rad,
-            s.dedendum_coeff,
-            s.tool_tip_radius_coeff,
+            geom.transverse_pressure_angle_rad,
+            s.dedendum_coeff * cb,
+            s.tool_tip_radius_coeff * cb,
         );
         Self {
             base_radius: rb,
@@ -388,11 +392,12 @@ impl AnalyticalModel {
 }
 
 /// The analytical mesh-stiffness cycle of `geom`, sampled at `samples` phases (see
-/// [`MeshStiffnessTable`] for the phase/slot convention).
+/// [`MeshStiffnessTable`] for the phase/slot convention): the spur model for β = 0, the exact
+/// slice integral of [`super::helical`] for a helical pair.
 pub fn analytical_table(
     geom: &PairGeometry,
     material: &MaterialSpec,
     samples: usize,
 ) -> Result<MeshStiffnessTable> {
-    AnalyticalModel::new(geom, material)?.table(samples)
+    super::helical::MeshModel::new(geom, material)?.table(samples)
 }

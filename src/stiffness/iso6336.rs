@@ -87,7 +87,7 @@ pub fn iso6336_mesh_stiffness(single_n_per_mm_um: f64, contact_ratio: f64) -> f6
     single_n_per_mm_um * (0.75 * contact_ratio + 0.25)
 }
 
-/// ISO 6336-1 Method B stiffness of a spur pair.
+/// ISO 6336-1 Method B stiffness of a spur or helical pair.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Iso6336Stiffness {
     /// q' \[mm·µm/N\].
@@ -108,16 +108,18 @@ pub struct Iso6336Stiffness {
     pub within_fit_range: bool,
 }
 
-/// ISO 6336-1 Method B c'_th, c' and c_γα of a spur pair (β = 0, solid blanks: C_R = 1).
+/// ISO 6336-1 Method B c'_th, c' and c_γα of a spur or helical pair (solid blanks: C_R = 1):
+/// q' from the virtual tooth numbers z_n (= z for β = 0), c' with its cos β, c_γα with the
+/// transverse ε_α only.
 pub fn iso6336_method_b(geom: &PairGeometry, material: &MaterialSpec) -> Iso6336Stiffness {
     let s = &geom.spec;
     let [x1, x2] = s.profile_shift;
     let single = iso6336_single_stiffness(
-        s.teeth[0] as f64,
-        s.teeth[1] as f64,
+        geom.virtual_teeth[0],
+        geom.virtual_teeth[1],
         x1,
         x2,
-        0.0,
+        geom.helix_angle_rad,
         s.dedendum_coeff,
         s.pressure_angle_deg,
         1.0,

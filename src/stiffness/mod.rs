@@ -1,9 +1,10 @@
-//! Mesh stiffness of a spur pair over one mesh cycle: the analytical ("improved") model of the
+//! Mesh stiffness of a spur or helical pair over one mesh cycle: the analytical ("improved") model of the
 //! seed paper §3, ISO 6336 Method B as a cross-check, and the sampled table both engines use.
 //!
 //! - [`analytical`]: potential-energy tooth model (bending, shear, axial, root-circle correction),
 //!   pair assembly and the sampled cycle ([`analytical_table`]).
 //! - [`fillet`]: Sainsot et al. (2004) fillet-foundation compliance.
+//! - [`helical`]: helical pairs by the slice method (exact cumulative integral over the face).
 //! - [`hertz`]: linearised Hertzian contact (Yang & Sun 1985).
 //! - [`iso6336`]: ISO 6336-1 Method B c'_th, c', c_γα.
 //! - [`quadrature`]: Gauss–Legendre (and an adaptive Simpson reference).
@@ -11,6 +12,7 @@
 pub mod analytical;
 mod cycle_csv;
 pub mod fillet;
+pub mod helical;
 pub mod hertz;
 pub mod iso6336;
 pub mod quadrature;
@@ -21,5 +23,6 @@ pub use analytical::{
     ToothCompliance, ToothModel,
 };
 pub(crate) use cycle_csv::{check_uniform_phases, periodic_lerp, read_columns, Column};
+pub use helical::{HelicalMesh, MeshModel, SliceMethod, HELICAL_GRID_INTERVALS};
 pub use iso6336::*;
 pub use table::*;

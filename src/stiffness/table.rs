@@ -87,6 +87,11 @@ impl MeshStiffnessTable {
         self.total().fold(f64::INFINITY, f64::min)
     }
 
+    /// Peak-to-peak ripple of the total stiffness relative to its mean, (max − min)/k_m.
+    pub fn ripple(&self) -> f64 {
+        (self.max() - self.min()) / self.mean()
+    }
+
     /// Per-slot stiffness at any phase (periodic, linear interpolation between samples) \[N/m\].
     pub fn sample(&self, phase: f64) -> [f64; MAX_PAIRS] {
         periodic_lerp(&self.pair_n_per_m, phase)

@@ -5,7 +5,8 @@
 //!
 //! Order: `point_id`, (`direction`), the swept inputs in grid order, `pinion_speed_rad_s` (when
 //! the speed is not swept in rad/s), (`start_dte_um`, `start_dte_velocity_mm_s` with
-//! continuation), the metrics. Inputs that are also metrics (`speed_ratio`,
+//! continuation), (`stiffness_ripple`, a per-pair column, when the plan has a helical pair), the
+//! metrics. Inputs that are also metrics (`speed_ratio`,
 //! `natural_frequency_hz`) appear once, in the metric column.
 
 use super::keys::{input_column, Role, SpeedKind, ValueKind};
@@ -55,10 +56,29 @@ pub const START_VELOCITY: ColumnInfo = ColumnInfo {
 /// The run's own columns (neither a swept key nor a metric).
 pub const RUN_COLUMNS: [ColumnInfo; 4] = [POINT_ID, DIRECTION, START_DTE, START_VELOCITY];
 
+/// `stiffness_ripple`: a structural per-pair quantity of the point's pair (its reference
+/// stiffness cycle), written only when the plan has a helical pair, so spur sweeps keep their
+/// columns.
+pub const STIFFNESS_RIPPLE: ColumnInfo = ColumnInfo {
+    name: "stiffness_ripple",
+    label: "stiffness ripple (k_max − k_min)/k_m",
+    kind: ColumnKind::Number,
+    doc: "peak-to-peak ripple of the pair's total mesh stiffness over its mean k_m (written when the plan has a helical pair)",
+};
+
+/// Per-pair (structural) output columns.
+pub const PAIR_COLUMNS: [ColumnInfo; 1] = [STIFFNESS_RIPPLE];
+
+/// Whether results.csv of `plan` has the [`STIFFNESS_RIPPLE`] column.
+fn has_stiffness_ripple(plan: &Plan) -> bool {
+    plan.combos.iter().any(|c| c.pair.geometry.is_helical())
+}
+
 /// The description of any results column: a run column, a swept input or a metric.
 pub fn lookup(name: &str) -> Option<&'static ColumnInfo> {
     RUN_COLUMNS
         .iter()
+        .chain(&PAIR_COLUMNS)
         .find(|c| c.name == name)
         .or_else(|| input_column(name))
         .or_else(|| metric(name).map(|m| &m.info))
@@ -94,6 +114,9 @@ pub fn header(plan: &Plan) -> Vec<String> {
         c.push(START_DTE.name.into());
         c.push(START_VELOCITY.name.into());
     }
+    if has_stiffness_ripple(plan) {
+        c.push(STIFFNESS_RIPPLE.name.into());
+    }
     c.extend(METRICS.iter().map(|m| m.info.name.to_string()));
     c
 }
@@ -111,6 +134,8 @@ pub struct ResultRow {
     pub pinion_speed_rad_s: Option<f64>,
     /// Start x_d \[µm\] and dx_d/dt \[mm/s\] (continuation only).
     pub start: Option<(f64, f64)>,
+    /// The pair's stiffness ripple (plans with a helical pair only).
+    pub stiffness_ripple: Option<f64>,
     /// The lane's metrics.
     pub metrics: Metrics,
 }
@@ -174,6 +199,7 @@ impl ResultRow {
             pinion_speed_rad_s: (!speed_in_rad_s).then(|| op.pinion_speed_rad_s(&combo.pair)),
             start: (plan.continuation != Continuation::None)
                 .then_some((lane.dte0_um, lane.velocity0 * f_mesh * 1e-3)),
+            stiffness_ripple: has_stiffness_ripple(plan).then(|| combo.pair.reference.ripple()),
             metrics: m,
         }
     }
@@ -191,6 +217,9 @@ impl ResultRow {
         if let Some((q, v)) = self.start {
             c.push(Cell::Num(q));
             c.push(Cell::Num(v));
+        }
+        if let Some(r) = self.stiffness_ripple {
+            c.push(Cell::Num(r));
         }
         c.extend(METRICS.iter().map(|col| col.cell(&self.metrics)));
         c
@@ -242,7 +271,11 @@ mod tests {
 
     #[test]
     fn every_column_name_is_declared_once() {
-        let mut names: Vec<&str> = RUN_COLUMNS.iter().map(|c| c.name).collect();
+        let mut names: Vec<&str> = RUN_COLUMNS
+            .iter()
+            .chain(&PAIR_COLUMNS)
+            .map(|c| c.name)
+            .collect();
         for k in super::super::keys::SWEEPABLE {
             for c in k.columns {
                 if written_as_metric(c) {

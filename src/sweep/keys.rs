@@ -266,6 +266,16 @@ pub const SWEEPABLE: &[KeyInfo] = &[
         Number
     ),
     key!(
+        "pair.helix_angle_deg",
+        [col(
+            "helix_angle_deg",
+            "helix angle β [°]",
+            "helix angle at the reference circle (0 = spur)"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
         "pair.center_distance_mm",
         [col(
             "center_distance_mm",

@@ -16,6 +16,7 @@ fn spec(teeth: [u32; 2], m: f64, x: [f64; 2], b: f64) -> PairSpec {
         profile_shift: x,
         pressure_angle_deg: 20.0,
         face_width_mm: b,
+        helix_angle_deg: 0.0,
         center_distance_mm: None,
         addendum_coeff: 1.0,
         dedendum_coeff: 1.25,
