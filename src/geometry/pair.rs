@@ -232,11 +232,7 @@ impl PairGeometry {
         let beta = beta_deg.to_radians();
         let (sb, cb) = (beta.sin(), beta.cos());
         // Transverse pressure angle; exactly α for a spur pair (atan(tan α) need not be α).
-        let alpha_t = if beta == 0.0 {
-            alpha
-        } else {
-            (ta / cb).atan()
-        };
+        let alpha_t = if beta == 0.0 { alpha } else { (ta / cb).atan() };
         let (sat, cat) = (alpha_t.sin(), alpha_t.cos());
         let beta_b = (sb * ca).asin();
 
