@@ -185,7 +185,7 @@ fn iso6336_helical_c_prime_uses_virtual_teeth_and_cos_beta() {
         let g = PairGeometry::new(&h1(30.0, beta)).unwrap();
         let iso = iso6336_method_b(&g, &MaterialSpec::default());
         let bb = g.base_helix_angle_rad;
-        let b = (beta as f64).to_radians();
+        let b = beta.to_radians();
         let zn = 24.0 / (bb.cos().powi(2) * b.cos());
         let zn2 = 49.0 / (bb.cos().powi(2) * b.cos());
         let q = 0.04723 + 0.15551 / zn + 0.25791 / zn2;
@@ -299,10 +299,10 @@ fn exact_integral_and_the_spur_limit() {
 #[test]
 fn ripple_vs_overlap_ratio_vanishes_at_integer_eps_beta_far_below_spur() {
     let mat = MaterialSpec::default();
-    let beta = 20.0;
+    let beta: f64 = 20.0;
     let g0 = PairGeometry::new(&h1(30.0, beta)).unwrap();
     // b for a given ε_β at this β: b = ε_β π m_n / sin β.
-    let b_of = |eps: f64| eps * PI * 2.5 / (beta as f64).to_radians().sin();
+    let b_of = |eps: f64| eps * PI * 2.5 / beta.to_radians().sin();
     let spur = transverse_spur(&g0, 1024).ripple();
     println!(
         "ripple (max − min)/mean vs ε_β, z 24/49, m_n 2.5, β 20°, ε_α {:.4}; spur of the same \
