@@ -37,13 +37,43 @@ pub struct CaseSpec {
 }
 
 /// `pair = "pairs/gp1.toml"` or an inline `[pair]` table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+///
+/// Deserialised by the TOML value's type (a string is a path, a table the inline pair), not
+/// as an untagged enum: an error inside `[pair]` then names its key (`pair.teeth`, an unknown
+/// key) instead of "did not match any variant".
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum PairRef {
     /// Path of a pair file, relative to the file that names it.
     Path(PathBuf),
     /// The pair written inline.
     Inline(PairSpec),
+}
+
+impl<'de> Deserialize<'de> for PairRef {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = PairRef;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a [pair] table or the path of a pair file (pair = \"pairs/gp1.toml\")")
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> std::result::Result<PairRef, E> {
+                if s.is_empty() {
+                    return Err(E::invalid_value(serde::de::Unexpected::Str(s), &self));
+                }
+                Ok(PairRef::Path(PathBuf::from(s)))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> std::result::Result<PairRef, A::Error> {
+                PairSpec::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+                    .map(PairRef::Inline)
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `[dynamics]`. Exactly one of `natural_frequency_hz`, `equivalent_mass_kg`, `inertia_kg_m2`

@@ -10,6 +10,7 @@ mod convergence;
 mod dynamics;
 mod geometry;
 mod gpu;
+mod hardening2;
 mod maps;
 mod run_dir;
 mod shard_merge;
