@@ -69,12 +69,27 @@ impl Error {
     }
 }
 
+/// A number as a message shows it: the shortest round-trip decimal, or scientific notation
+/// where that would be long (`1e300`, not 301 digits).
+pub fn num(x: f64) -> String {
+    let plain = format!("{x}");
+    if plain.len() > 16 {
+        format!("{x:e}")
+    } else {
+        plain
+    }
+}
+
 /// Returns an input error unless `value` is finite and strictly positive.
 pub fn require_positive(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(Error::input(field, value, "must be a finite number > 0"))
+        Err(Error::input(
+            field,
+            num(value),
+            "must be a finite number > 0",
+        ))
     }
 }
 
@@ -83,6 +98,10 @@ pub fn require_non_negative(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(Error::input(field, value, "must be a finite number >= 0"))
+        Err(Error::input(
+            field,
+            num(value),
+            "must be a finite number >= 0",
+        ))
     }
 }

@@ -43,6 +43,23 @@ fn is_output(path: &Path, outputs: &[PathBuf]) -> bool {
     })
 }
 
+/// The error and its causes, `: `-separated, each said once: a cause whose text its parent's
+/// message already ends with (an I/O error's OS error) is not repeated.
+fn message(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for c in e.chain() {
+        let s = c.to_string();
+        if out.ends_with(&s) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&s);
+    }
+    out
+}
+
 fn main() -> ExitCode {
     // Mesa's Vulkan device-select layer connects to a Wayland display to order the GPUs; with
     // no session (no XDG_RUNTIME_DIR, as on a headless node) libwayland prints "error:
@@ -65,7 +82,7 @@ fn main() -> ExitCode {
                 eprintln!("{e}");
                 return ExitCode::from(130);
             }
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", message(&e));
             let input = lib.is_some_and(|l| match l {
                 gearsweep::Error::Input { .. } | gearsweep::Error::Parse { .. } => true,
                 gearsweep::Error::Io { path, .. } => !is_output(path, &outs),

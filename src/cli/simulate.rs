@@ -6,7 +6,7 @@ use gearsweep::integrators::backend::{open_engine, Backend};
 use gearsweep::integrators::cpu::{trajectory, Sample};
 use gearsweep::integrators::Control;
 use gearsweep::model::layout::contact;
-use gearsweep::model::{Case, Metrics};
+use gearsweep::model::{Case, CaseFile, Metrics};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -57,7 +57,11 @@ struct Report<'a> {
 
 /// Runs `gearsweep simulate`.
 pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
-    let case = Case::load(&args.file, &args.sets)?;
+    let case = Case::resolve(CaseFile::load_with(
+        &args.file,
+        &args.sets,
+        &gearsweep::sweep::keys::bare_set_key,
+    )?)?;
     let (mut engine, note) = open_engine(args.backend, args.adapter.as_deref())?;
     let states = engine.run(&case.batch(), &Control::default())?;
     let m = case.metrics(&states[0]);

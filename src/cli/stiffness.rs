@@ -57,7 +57,11 @@ pub fn compute(args: &Args) -> Result<StiffnessReport> {
             format!("must be between 2 and {MAX_SAMPLES}"),
         ));
     }
-    let case = CaseFile::load(&args.file, &args.sets)?;
+    let case = CaseFile::load_with(
+        &args.file,
+        &args.sets,
+        &gearsweep::sweep::keys::bare_set_key,
+    )?;
     let (pair, material) = case.pair_and_material()?;
     validate_material(&material)?;
     let geometry = PairGeometry::new(&pair)?;

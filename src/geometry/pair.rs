@@ -166,6 +166,19 @@ impl PairGeometry {
         let alpha = spec.pressure_angle_deg.to_radians();
         let (sa, ca, ta) = (alpha.sin(), alpha.cos(), alpha.tan());
         let rho_max = (PI / 4.0 - spec.dedendum_coeff * ta) * ca / (1.0 - sa);
+        if rho_max <= 0.0 {
+            // The rack tooth comes to a point above its dedendum line: no tip radius fits, and
+            // the pressure angle (with the dedendum) is what breaks the rule.
+            let alpha_max = (PI / 4.0 / spec.dedendum_coeff).atan().to_degrees();
+            return Err(Error::input(
+                "pair.pressure_angle_deg",
+                spec.pressure_angle_deg,
+                format!(
+                    "the basic rack tooth must keep a width at the dedendum depth (h_fP* tan α < π/4): with dedendum_coeff = {} the pressure angle must be below {alpha_max:.2}°",
+                    spec.dedendum_coeff
+                ),
+            ));
+        }
         if !(spec.tool_tip_radius_coeff >= 0.0 && spec.tool_tip_radius_coeff <= rho_max) {
             return Err(Error::input(
                 "pair.tool_tip_radius_coeff",
@@ -464,9 +477,22 @@ impl PairGeometry {
     }
 }
 
-/// Validates a material: E > 0, 0 <= ν < 0.5, ρ > 0.
+/// Largest Young's modulus accepted \[GPa\]: no solid is stiffer than diamond (≈ 1.2e3 GPa);
+/// the bound keeps every stiffness finite.
+pub const MAX_YOUNGS_MODULUS_GPA: f64 = 1e4;
+
+/// Validates a material: 0 < E <= [`MAX_YOUNGS_MODULUS_GPA`], 0 <= ν < 0.5, ρ > 0.
 pub fn validate_material(material: &MaterialSpec) -> Result<()> {
     require_positive("material.youngs_modulus_gpa", material.youngs_modulus_gpa)?;
+    if material.youngs_modulus_gpa > MAX_YOUNGS_MODULUS_GPA {
+        return Err(Error::input(
+            "material.youngs_modulus_gpa",
+            crate::error::num(material.youngs_modulus_gpa),
+            format!(
+                "must be <= {MAX_YOUNGS_MODULUS_GPA:e} GPa (no solid is stiffer than diamond, about 1.2e3 GPa; E is in GPa, e.g. 206 for steel)"
+            ),
+        ));
+    }
     require_positive("material.density_kg_m3", material.density_kg_m3)?;
     if !(material.poisson_ratio >= 0.0 && material.poisson_ratio < 0.5) {
         return Err(Error::input(

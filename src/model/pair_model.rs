@@ -62,6 +62,21 @@ impl SteTable {
     }
 }
 
+/// The file that `field` = `rel` of `case` names, resolved against the case's directory; an
+/// error that names the case file, the field and the OS error when it cannot be opened.
+fn readable(case: &CaseFile, field: &str, rel: &Path) -> Result<std::path::PathBuf> {
+    let path = case.resolve_path(rel);
+    match std::fs::File::open(&path) {
+        Ok(_) => Ok(path),
+        Err(e) => Err(crate::model::referenced(
+            &case.path,
+            field,
+            rel.display(),
+            Error::io(&path, e),
+        )),
+    }
+}
+
 /// A gear pair with everything the equation of motion needs.
 #[derive(Debug, Clone)]
 pub struct PairModel {
@@ -136,7 +151,7 @@ impl PairModel {
                         "required when stiffness.model = \"table\"",
                     )
                 })?;
-                let t = MeshStiffnessTable::read_csv(&case.resolve_path(rel))?;
+                let t = MeshStiffnessTable::read_csv(&readable(case, "stiffness.table", rel)?)?;
                 (StiffnessSource::Table(t.clone()), t)
             }
         };
@@ -145,7 +160,11 @@ impl PairModel {
             geometry.solid_blank_inertia_kg_m2(material)
         })?;
         let ste = match &case.spec.excitation.ste_table {
-            Some(rel) => Some(SteTable::read_csv(&case.resolve_path(rel))?),
+            Some(rel) => Some(SteTable::read_csv(&readable(
+                case,
+                "excitation.ste_table",
+                rel,
+            )?)?),
             None => None,
         };
         Ok(Self {

@@ -171,6 +171,46 @@ pub enum StiffnessModel {
     Table,
 }
 
+/// Checks `check(doc0 with every override)`; when that fails with a form error but `doc0`
+/// alone passes, the first override that makes it fail is blamed: an input error of `--set`
+/// with the override as written and the parser's message.
+pub fn blame_sets(
+    doc0: &toml::Value,
+    sets: &[String],
+    apply: impl Fn(&mut toml::Value, &[String]) -> Result<()>,
+    check: impl Fn(toml::Value) -> Result<()>,
+) -> Result<()> {
+    let mut all = doc0.clone();
+    apply(&mut all, sets)?;
+    let Err(e) = check(all) else {
+        return Ok(());
+    };
+    if sets.is_empty() || check(doc0.clone()).is_err() {
+        return Err(e);
+    }
+    for n in 1..=sets.len() {
+        let mut d = doc0.clone();
+        apply(&mut d, &sets[..n])?;
+        if let Err(e) = check(d) {
+            let message = match e {
+                Error::Parse { message, .. } => message,
+                Error::Input { field, value, rule } => format!("{field} = {value}: {rule}"),
+                other => other.to_string(),
+            };
+            return Err(Error::input(
+                "--set",
+                sets[n - 1].escape_debug(),
+                message
+                    .trim()
+                    .replace("\nin `", " (in `")
+                    .replace('\n', " ")
+                    + if message.contains("\nin `") { ")" } else { "" },
+            ));
+        }
+    }
+    Err(e)
+}
+
 /// A parsed case file with the directory its relative paths are resolved against.
 #[derive(Debug, Clone)]
 pub struct CaseFile {
@@ -191,32 +231,176 @@ pub fn read_toml_value(path: &Path) -> Result<toml::Value> {
     })
 }
 
+/// Resolves a bare `--set` name (`backlash_um`) and its value to the dotted path it means
+/// (`operating.backlash_um`), or says why not. The sweep layer's key registry provides it
+/// (`crate::sweep::keys::bare_set_key`), so `--set` accepts the bare names `[sweep]` accepts.
+pub type BareKeys<'a> = &'a dyn Fn(&str, &toml::Value) -> std::result::Result<&'static str, String>;
+
+/// The names a case (or sweep) document has at its top level: a `--set` key without a dot
+/// that is one of these is a top-level key, not a bare name.
+pub const TOP_LEVEL: [&str; 10] = [
+    "pair",
+    "material",
+    "dynamics",
+    "operating",
+    "excitation",
+    "initial",
+    "integration",
+    "stiffness",
+    "sweep",
+    "output",
+];
+
+/// Keys of which a file gives exactly one: a `--set` of one replaces the others of its group
+/// (`--set operating.speed_ratio=0.9` replaces the file's `pinion_speed_rad_s`).
+const ONE_OF: [(&str, &[&str]); 2] = [
+    (
+        "operating",
+        &["pinion_speed_rad_s", "pinion_speed_rpm", "speed_ratio"],
+    ),
+    (
+        "dynamics",
+        &[
+            "natural_frequency_hz",
+            "equivalent_mass_kg",
+            "inertia_kg_m2",
+        ],
+    ),
+];
+
 /// Applies `--set key=value` overrides (dotted paths; the value is parsed as TOML, falling
-/// back to a string) to a TOML document.
+/// back to a string) to a TOML document, without bare names and without a pair file to inline
+/// (see [`apply_overrides_in`]).
 pub fn apply_overrides(doc: &mut toml::Value, sets: &[String]) -> Result<()> {
+    apply_overrides_in(doc, sets, None, &dotted_only).map(|_| ())
+}
+
+/// The [`BareKeys`] that accepts no bare name.
+pub fn dotted_only(key: &str, _: &toml::Value) -> std::result::Result<&'static str, String> {
+    Err(format!(
+        "`{key}` is not a dotted path: write table.key, e.g. operating.backlash_um"
+    ))
+}
+
+/// Applies `--set key=value` overrides to the document read from `file`:
+///
+/// * `key` is a dotted path (`operating.load_n_per_mm`, `pair.profile_shift[1]` for one element)
+///   or a bare name that `bare` resolves (`backlash_um`);
+/// * a `pair.*` key on a document that names a pair file (`pair = "pairs/gp1.toml"`) first
+///   writes that file's `[pair]` (and its `[material]`, unless the document has one) inline;
+/// * setting one of a one-of group (the speed in `[operating]`, the mass in `[dynamics]`)
+///   removes the group's other keys, so the override replaces the file's value whatever its unit;
+/// * the value is one line of TOML (a newline is refused, not truncated); text that is not TOML
+///   is taken as a string.
+///
+/// Every mistake is blamed on `--set` and the override as written. Returns the dotted path
+/// each override set.
+pub fn apply_overrides_in(
+    doc: &mut toml::Value,
+    sets: &[String],
+    file: Option<&Path>,
+    bare: BareKeys,
+) -> Result<Vec<String>> {
+    let mut paths = Vec::with_capacity(sets.len());
     for s in sets {
-        let (key, raw) = s.split_once('=').ok_or_else(|| {
+        let blame = |rule: String| Error::input("--set", s.escape_debug(), rule);
+        let (key, raw) = s
+            .split_once('=')
+            .ok_or_else(|| blame("must be key=value, e.g. operating.backlash_um=40".into()))?;
+        if raw.contains(['\n', '\r']) {
+            return Err(blame(
+                "the value must be one line (a TOML number, string, array or inline table)".into(),
+            ));
+        }
+        let value = parse_toml_scalar(raw.trim());
+        let key = key.trim();
+        let path: String = if key.contains('.') || TOP_LEVEL.contains(&key) || key.is_empty() {
+            key.to_string()
+        } else {
+            bare(key, &value).map_err(blame)?.to_string()
+        };
+        if path.starts_with("pair.") {
+            if let Some(file) = file {
+                inline_pair(doc, file)?;
+            }
+        }
+        set_dotted(doc, &path, value).map_err(|e| match e {
+            Error::Input { rule, .. } => blame(rule),
+            other => other,
+        })?;
+        let mut parts = path.split('.');
+        if let (Some(table), Some(last), None) = (parts.next(), parts.next(), parts.next()) {
+            let last = last.split('[').next().unwrap_or(last);
+            for (t, group) in ONE_OF {
+                if t == table && group.contains(&last) {
+                    if let Some(tab) = doc.get_mut(t).and_then(|x| x.as_table_mut()) {
+                        tab.retain(|k, _| k == last || !group.contains(&k.as_ref()));
+                    }
+                }
+            }
+        }
+        paths.push(path);
+    }
+    Ok(paths)
+}
+
+/// Writes the pair file named by `doc.pair` (relative to `file`, the document's own file) inline, with its
+/// `[material]` unless the document has one, so `pair.*` keys can be set. A document with an
+/// inline `[pair]` (or none) is left as it is.
+pub fn inline_pair(doc: &mut toml::Value, file: &Path) -> Result<()> {
+    let Some(t) = doc.as_table_mut() else {
+        return Ok(());
+    };
+    let Some(toml::Value::String(rel)) = t.get("pair").cloned() else {
+        return Ok(());
+    };
+    let path = file.parent().unwrap_or(Path::new("")).join(&rel);
+    let pf = read_toml_value(&path).map_err(|e| referenced(file, "pair", &rel, e))?;
+    let pt = pf
+        .as_table()
+        .and_then(|x| x.get("pair"))
+        .filter(|p| p.is_table())
+        .ok_or_else(|| {
             Error::input(
-                "--set",
-                s,
-                "must be key=value, e.g. operating.backlash_um=40",
+                "pair",
+                &rel,
+                "the pair file must contain an inline [pair] table",
             )
         })?;
-        let value = parse_toml_scalar(raw.trim());
-        set_dotted(doc, key.trim(), value)?;
+    t.insert("pair".into(), pt.clone());
+    if !t.contains_key("material") {
+        if let Some(m) = pf.as_table().and_then(|x| x.get("material")) {
+            t.insert("material".into(), m.clone());
+        }
     }
     Ok(())
 }
 
-/// Parses a command-line value as a TOML value (number, bool, array, string).
+/// An I/O error on a file that `field` = `rel` in `file` names: an input error that names
+/// the referencing file, the field and the file that cannot be read (the OS error once).
+pub fn referenced(file: &Path, field: &str, rel: impl std::fmt::Display, e: Error) -> Error {
+    match e {
+        Error::Io { path, source } => Error::input(
+            field,
+            format!("\"{rel}\" (in {})", file.display()),
+            format!("cannot read {}: {source}", path.display()),
+        ),
+        other => other,
+    }
+}
+
+/// Parses a command-line value as a TOML value (number, bool, array, inline table, string);
+/// anything that is not exactly one TOML value is the string as written.
 pub fn parse_toml_scalar(raw: &str) -> toml::Value {
     toml::from_str::<toml::Table>(&format!("v = {raw}"))
         .ok()
+        .filter(|t| t.len() == 1)
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(raw.to_string()))
 }
 
-/// Sets `doc[a][b]... = value` for the dotted key `a.b...`, creating tables as needed.
+/// Sets `doc[a][b]... = value` for the dotted key `a.b...`, creating tables as needed; a last
+/// segment `name[i]` sets element `i` of an existing array.
 pub fn set_dotted(doc: &mut toml::Value, key: &str, value: toml::Value) -> Result<()> {
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
@@ -227,31 +411,90 @@ pub fn set_dotted(doc: &mut toml::Value, key: &str, value: toml::Value) -> Resul
         ));
     }
     let mut cur = doc;
-    for p in &parts[..parts.len() - 1] {
-        let t = cur
-            .as_table_mut()
-            .ok_or_else(|| Error::input(key, p, "is not a table"))?;
+    for (n, p) in parts[..parts.len() - 1].iter().enumerate() {
+        let t = cur.as_table_mut().ok_or_else(|| {
+            Error::input(
+                "--set",
+                key,
+                format!("`{}` is not a table", parts[..n].join(".")),
+            )
+        })?;
         cur = t
             .entry(p.to_string())
             .or_insert_with(|| toml::Value::Table(Default::default()));
     }
+    let parent = parts[..parts.len() - 1].join(".");
     let t = cur
         .as_table_mut()
-        .ok_or_else(|| Error::input(key, parts[parts.len() - 2], "is not a table"))?;
-    t.insert(parts[parts.len() - 1].to_string(), value);
+        .ok_or_else(|| Error::input("--set", key, format!("`{parent}` is a value, not a table")))?;
+    let last = parts[parts.len() - 1];
+    match last.split_once('[') {
+        None => {
+            t.insert(last.to_string(), value);
+        }
+        Some((name, idx)) => {
+            let i = idx
+                .strip_suffix(']')
+                .and_then(|x| x.parse::<usize>().ok())
+                .ok_or_else(|| {
+                    Error::input(
+                        "--set",
+                        key,
+                        "an element is written name[i], e.g. pair.profile_shift[1]",
+                    )
+                })?;
+            let a = t
+                .get_mut(name)
+                .and_then(|a| a.as_array_mut())
+                .ok_or_else(|| {
+                    Error::input(
+                        "--set",
+                        key,
+                        format!("`{name}` is not an array in the file: give the whole value, e.g. {parent}.{name}=[a, b]"),
+                    )
+                })?;
+            let len = a.len();
+            *a.get_mut(i).ok_or_else(|| {
+                Error::input("--set", key, format!("`{name}` has {len} elements"))
+            })? = value;
+        }
+    }
     Ok(())
 }
 
 impl CaseFile {
-    /// Reads a case (or pair) file and applies `--set` overrides.
+    /// Reads a case (or pair) file and applies `--set` overrides (dotted paths only).
     pub fn load(path: &Path, sets: &[String]) -> Result<Self> {
-        let mut doc = read_toml_value(path)?;
-        apply_overrides(&mut doc, sets)?;
+        Self::load_with(path, sets, &dotted_only)
+    }
+
+    /// Reads a case file and applies `--set` overrides ([`apply_overrides_in`]), bare names
+    /// resolved by `bare`. A form error (unknown key, wrong type) that only the overrides
+    /// cause is blamed on the first `--set` that causes it, not on the file.
+    pub fn load_with(path: &Path, sets: &[String], bare: BareKeys) -> Result<Self> {
+        let doc0 = read_toml_value(path)?;
+        let mut doc = doc0.clone();
+        apply_overrides_in(&mut doc, sets, Some(path), bare)?;
+        blame_sets(
+            &doc0,
+            sets,
+            |d, s| apply_overrides_in(d, s, Some(path), bare).map(|_| ()),
+            |d| Self::from_value(d, path).map(|_| ()),
+        )?;
         Self::from_value(doc, path)
     }
 
     /// Builds a case from an already-parsed TOML document that came from `path`.
     pub fn from_value(doc: toml::Value, path: &Path) -> Result<Self> {
+        if doc.get("sweep").is_some_and(|s| s.is_table()) {
+            return Err(Error::Parse {
+                path: path.into(),
+                message: format!(
+                    "this is a sweep file (it has a [sweep] table): run it with `gearsweep sweep {} --out DIR`; `simulate` and `stiffness` take a case file (the tables without [sweep] and [output])",
+                    path.display()
+                ),
+            });
+        }
         let spec: CaseSpec = doc.try_into().map_err(|e: toml::de::Error| Error::Parse {
             path: path.into(),
             message: e.to_string(),
@@ -277,7 +520,8 @@ impl CaseFile {
             }
             Some(PairRef::Path(rel)) => {
                 let path = self.base_dir.join(rel);
-                let inner = CaseFile::load(&path, &[])?;
+                let inner = CaseFile::load(&path, &[])
+                    .map_err(|e| referenced(&self.path, "pair", rel.display(), e))?;
                 match &inner.spec.pair {
                     Some(PairRef::Inline(p)) => Ok((
                         p.clone(),

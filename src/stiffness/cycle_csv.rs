@@ -34,7 +34,10 @@ pub(crate) fn read_columns(
         if c.required && i.is_none() {
             return Err(Error::input(
                 field,
-                format!("{headers:?}"),
+                format!(
+                    "header \"{}\"",
+                    headers.iter().collect::<Vec<_>>().join(",")
+                ),
                 format!("missing column `{}`", c.name),
             ));
         }

@@ -26,6 +26,12 @@ pub const CSV_HEADER: [&str; 6] = [
     "total_n_per_um",
 ];
 
+/// A stiffness in N/m as a message shows it: N/µm, 9 significant digits.
+fn n_per_um(k: f64) -> String {
+    let x = k / 1e6;
+    crate::error::num(format!("{x:.8e}").parse().unwrap_or(x))
+}
+
 /// One mesh cycle of stiffness, sampled at phases `i/N`, i = 0..N.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeshStiffnessTable {
@@ -98,16 +104,17 @@ impl MeshStiffnessTable {
         check_uniform_phases(field, &self.phase)?;
         for (i, k) in self.pair_n_per_m.iter().enumerate() {
             if k.iter().any(|v| !v.is_finite() || *v < 0.0) {
+                let um: Vec<String> = k.iter().map(|v| n_per_um(*v)).collect();
                 return Err(Error::input(
                     format!("{field} row {}", i + 1),
-                    format!("{k:?}"),
+                    format!("[{}] N/µm (pair1, pair2, pair3)", um.join(", ")),
                     "pair stiffnesses must be finite and >= 0",
                 ));
             }
             if k[0] <= 0.0 {
                 return Err(Error::input(
                     format!("{field} row {}", i + 1),
-                    k[0],
+                    format!("pair1 = {} N/µm", n_per_um(k[0])),
                     "pair1 (slot 0) must be in contact (> 0) over the whole cycle",
                 ));
             }

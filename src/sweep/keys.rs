@@ -544,6 +544,33 @@ pub fn resolve_key(written: &str, value: &toml::Value) -> Result<&'static KeyInf
     ))
 }
 
+/// The dotted path a bare `--set` name means (`backlash_um` → `operating.backlash_um`),
+/// resolved exactly as a `[sweep]` key is (the value's type tells a `[pinion, wheel]` key
+/// from its elements); a [`crate::model::BareKeys`] for `--set`.
+pub fn bare_set_key(
+    written: &str,
+    value: &toml::Value,
+) -> std::result::Result<&'static str, String> {
+    if SETTINGS.contains(&written) {
+        return Err(format!(
+            "`{written}` is a [sweep] setting: write sweep.{written}"
+        ));
+    }
+    if candidates(written).is_empty() {
+        return Err(format!(
+            "`{written}` is neither a dotted path (table.key, e.g. operating.backlash_um) nor the bare name of a sweepable key"
+        ));
+    }
+    // `--set` gives one value: as a one-value list it resolves as `[sweep]` resolves a list.
+    let one = toml::Value::Array(vec![value.clone()]);
+    resolve_key(written, &one)
+        .map(|k| k.path)
+        .map_err(|e| match e {
+            Error::Input { rule, .. } => format!("`{written}`: {rule}"),
+            other => other.to_string(),
+        })
+}
+
 fn first_value(v: &toml::Value) -> Option<&toml::Value> {
     match v {
         toml::Value::Array(a) => a.first(),

@@ -21,7 +21,7 @@
 use super::spec::{Axis, AxisValue, Continuation, Role, SweepFile};
 use crate::error::{Error, Result};
 use crate::model::layout::LaneParams;
-use crate::model::{read_toml_value, CaseFile, NodeTable, OperatingPoint, PairModel, Schedule};
+use crate::model::{inline_pair, CaseFile, NodeTable, OperatingPoint, PairModel, Schedule};
 use sha2::{Digest, Sha256};
 use std::ops::Range;
 
@@ -164,34 +164,6 @@ fn set_path(doc: &mut toml::Value, path: &str, value: toml::Value) -> Result<()>
     Ok(())
 }
 
-/// Writes the pair file named by `doc.pair` inline (so `pair.*` keys can be overridden).
-fn inline_pair(doc: &mut toml::Value, base_dir: &std::path::Path) -> Result<()> {
-    let t = doc.as_table_mut().expect("case document is a table");
-    let Some(toml::Value::String(rel)) = t.get("pair").cloned() else {
-        return Ok(());
-    };
-    let path = base_dir.join(&rel);
-    let pf = read_toml_value(&path)?;
-    let pt = pf
-        .as_table()
-        .and_then(|x| x.get("pair"))
-        .filter(|p| p.is_table())
-        .ok_or_else(|| {
-            Error::input(
-                "pair",
-                &rel,
-                "the pair file must contain an inline [pair] table",
-            )
-        })?;
-    t.insert("pair".into(), pt.clone());
-    if !t.contains_key("material") {
-        if let Some(m) = pf.as_table().and_then(|x| x.get("material")) {
-            t.insert("material".into(), m.clone());
-        }
-    }
-    Ok(())
-}
-
 const SPEED_KEYS: [&str; 3] = ["pinion_speed_rad_s", "pinion_speed_rpm", "speed_ratio"];
 
 impl Plan {
@@ -215,11 +187,6 @@ impl Plan {
             .checked_mul(combos_n)
             .filter(|p| *p <= 1usize << 40)
             .ok_or_else(|| Error::input("sweep", "(grid)", "the grid has more than 2^40 points"))?;
-        let base_dir = file
-            .path
-            .parent()
-            .map(|p| p.to_path_buf())
-            .unwrap_or_default();
 
         // The case document of a structural combination (lane axes at their first values).
         let doc_for = |index: &[usize]| -> Result<toml::Value> {
@@ -233,7 +200,7 @@ impl Plan {
                 .iter()
                 .any(|a| a.path.starts_with("pair."))
             {
-                inline_pair(&mut doc, &base_dir)?;
+                inline_pair(&mut doc, &file.path)?;
             }
             for (a, &i) in axes[..structural].iter().zip(index) {
                 if a.role != Role::PairFile {

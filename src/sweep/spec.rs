@@ -27,7 +27,7 @@
 //! ambiguous and rejected.
 
 use crate::error::{Error, Result};
-use crate::model::{apply_overrides, read_toml_value};
+use crate::model::{apply_overrides_in, blame_sets, read_toml_value, CaseFile};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
@@ -352,9 +352,38 @@ impl SweepFile {
     /// Reads a sweep file and applies `--set` overrides (which may also address `sweep.*`).
     pub fn load(path: &Path, sets: &[String]) -> Result<Self> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let mut doc = read_toml_value(path)?;
-        apply_overrides(&mut doc, sets)?;
+        let doc0 = read_toml_value(path)?;
+        let mut doc = doc0.clone();
+        let set_paths = apply_overrides_in(&mut doc, sets, Some(path), &bare_set_key)?;
+        // A form error that only the overrides cause is blamed on `--set` (the case part is
+        // deserialised here only as a check; the plan resolves it).
+        blame_sets(
+            &doc0,
+            sets,
+            |d, s| apply_overrides_in(d, s, Some(path), &bare_set_key).map(|_| ()),
+            |d| {
+                let s = Self::from_value(d, path)?;
+                CaseFile::from_value(s.case_doc, path).map(|_| ())
+            },
+        )?;
         let mut s = Self::from_value(doc, path)?;
+        if let Some(a) = s.axes.iter().find(|a| a.role == Role::PairFile) {
+            if let Some((set, _)) = sets
+                .iter()
+                .zip(&set_paths)
+                .find(|(_, p)| p.starts_with("pair."))
+            {
+                return Err(Error::input(
+                    "--set",
+                    set,
+                    format!(
+                        "the sweep's `{}` axis names the pair files, whose [pair] tables replace the document's: a pair.* override would not apply; sweep the key instead (--set sweep.{}=[...])",
+                        a.written,
+                        set.split('=').next().unwrap_or("").trim().trim_start_matches("pair.")
+                    ),
+                ));
+            }
+        }
         s.input_sha256 = hex(&Sha256::digest(&bytes));
         s.sets = sets.to_vec();
         Ok(s)

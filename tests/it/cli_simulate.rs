@@ -153,9 +153,13 @@ fn bad_inputs_name_the_field_value_and_rule() {
         &["dynamics.damping_ratio=1.5"],
         &["dynamics.damping_ratio", "1.5", "< 1"],
     );
+    // Two speeds in the file (a `--set` of a speed replaces the file's instead: issue 10 item 8).
     expect_input_error(
-        CASE,
-        &["operating.pinion_speed_rad_s=50"],
+        &CASE.replace(
+            "speed_ratio = 0.5",
+            "speed_ratio = 0.5\npinion_speed_rad_s = 50",
+        ),
+        &[],
         &["operating", "only one of"],
     );
     expect_input_error(CASE, &["operating.backlash_mm=3"], &["backlash_mm"]);

@@ -58,5 +58,210 @@ fn pair_errors_name_the_key() {
         assert!(e.contains("pf.toml") && !e.contains("untagged"), "{e}");
     }
     let case = write(dir.path(), "n.toml", "pair = 3\n");
-    refused(&["simulate", &case], &["in `pair`", "[pair] table or the path"]);
+    refused(
+        &["simulate", &case],
+        &["in `pair`", "[pair] table or the path"],
+    );
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let o = gearsweep(args);
+    assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    serde_json::from_slice(&o.stdout).expect("one JSON object")
+}
+
+/// Item 8: `--set` overrides every value: `pair.*` on a file that names a pair file, the
+/// speed whatever the file's unit, bare names as in `[sweep]`; its mistakes are blamed on
+/// `--set`; a value with a newline is refused, not truncated.
+#[test]
+fn set_overrides_every_value_and_owns_its_mistakes() {
+    let fig06 = repo("sweeps/paper/fig06.toml");
+    let fig06 = fig06.to_str().unwrap();
+    let base = json(&["simulate", fig06, "--json"]);
+    let k0 = base["mean_mesh_stiffness_n_per_um"].as_f64().unwrap();
+    // fig06 names ../pairs/gp1.toml: the pair is written inline, then overridden.
+    let wide = json(&[
+        "simulate",
+        fig06,
+        "--json",
+        "--set",
+        "pair.face_width_mm=20",
+    ]);
+    let k = wide["mean_mesh_stiffness_n_per_um"].as_f64().unwrap();
+    assert!((k / k0 - 20.0 / 12.0).abs() < 0.02, "k_m {k0} -> {k}");
+    let one = json(&[
+        "simulate",
+        fig06,
+        "--json",
+        "--set",
+        "pair.profile_shift[1]=-0.5",
+    ]);
+    assert_ne!(
+        one["mean_mesh_stiffness_n_per_um"],
+        base["mean_mesh_stiffness_n_per_um"]
+    );
+    // The file gives pinion_speed_rad_s = 50: a speed ratio replaces it.
+    let fast = json(&[
+        "simulate",
+        fig06,
+        "--json",
+        "--set",
+        "operating.speed_ratio=0.95",
+    ]);
+    assert!((fast["speed_ratio"].as_f64().unwrap() - 0.95).abs() < 1e-12);
+    // A mass override replaces the file's natural frequency the same way.
+    let m = json(&[
+        "simulate",
+        fig06,
+        "--json",
+        "--set",
+        "dynamics.equivalent_mass_kg=0.5",
+    ]);
+    assert_eq!(m["equivalent_mass_kg"].as_f64(), Some(0.5));
+    // Bare names, as [sweep] takes them.
+    let b = json(&["simulate", fig06, "--json", "--set", "backlash_um=3"]);
+    assert_eq!(b["backlash_um"].as_f64(), Some(3.0));
+    let b = json(&[
+        "simulate",
+        fig06,
+        "--json",
+        "--set",
+        "profile_shift=[0.5, -0.5]",
+    ]);
+    assert_ne!(
+        b["mean_mesh_stiffness_n_per_um"],
+        base["mean_mesh_stiffness_n_per_um"]
+    );
+    let small = super::common::fixture("small.toml");
+    let small = small.to_str().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let out = out.to_str().unwrap();
+    refused(
+        &[
+            "sweep",
+            small,
+            "--out",
+            out,
+            "--dry-run",
+            "--set",
+            "damping_ratio=-1",
+        ],
+        &["dynamics.damping_ratio", "-1", ">= 0"],
+    );
+    // Mistakes are blamed on --set, not on the file.
+    for (set, want) in [
+        ("operating.foo=1", "unknown field `foo`"),
+        ("operating.backlash_um=abc", "string \"abc\""),
+        ("operating.backlash_um.x=1", "operating.backlash_um"),
+        ("nosuch=1", "neither a dotted path"),
+        ("operating.backlash_um=40\nfoo = 1", "one line"),
+    ] {
+        let e = refused(&["simulate", fig06, "--set", set], &[want]);
+        assert!(e.contains("`--set` = "), "{set:?}: {e}");
+        assert!(!e.contains("fig06.toml"), "{set:?} blamed on the file: {e}");
+        let e = refused(
+            &["sweep", small, "--out", out, "--set", set],
+            &[want, "`--set` = "],
+        );
+        assert!(!e.contains("small.toml"), "{set:?} blamed on the file: {e}");
+    }
+    assert!(!Path::new(out).exists(), "a refused run wrote {out}");
+}
+
+/// Item 9: messages without Rust debug text, values in the user's units, the right field,
+/// the OS error once with the file that named the missing one, `simulate` on a sweep file.
+#[test]
+fn messages_name_the_right_field_in_user_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let gp1 = repo("sweeps/pairs/gp1.toml");
+    let gp1 = gp1.to_str().unwrap();
+    let no_debug = |e: &str| {
+        for bad in ["StringRecord", "RadPerS", "Ratio(", "Some(", "[inf"] {
+            assert!(!e.contains(bad), "debug text {bad:?} in: {e}");
+        }
+    };
+    // The right field.
+    let e = refused(
+        &["simulate", gp1, "--set", "pair.pressure_angle_deg=44.9"],
+        &["pair.pressure_angle_deg", "44.9", "32.14"],
+    );
+    assert!(!e.contains("tool_tip_radius_coeff"), "{e}");
+    let e = refused(
+        &[
+            "simulate",
+            gp1,
+            "--set",
+            "material.youngs_modulus_gpa=1e300",
+        ],
+        &["material.youngs_modulus_gpa", "= 1e300", "GPa"],
+    );
+    assert!(!e.contains("stiffness table"), "{e}");
+    no_debug(&e);
+    let e = refused(&["bench", "--steps", "0"], &["--steps", "= 0"]);
+    assert!(!e.contains("record_mesh_cycles"), "{e}");
+    // A table's header and a negative stiffness: no debug text, N/µm.
+    write(d, "bad.csv", "a,b\n0,1\n");
+    let case = |name: &str, table: &str| {
+        write(
+            d,
+            name,
+            &format!("pair = \"{gp1}\"\n[operating]\nspeed_ratio = 0.5\n[stiffness]\nmodel = \"table\"\ntable = \"{table}\"\n"),
+        )
+    };
+    let e = refused(
+        &["simulate", &case("c1.toml", "bad.csv")],
+        &["mesh_phase", "a,b"],
+    );
+    no_debug(&e);
+    let mut k = String::from(
+        "mesh_phase,position_mm,pair1_n_per_um,pair2_n_per_um,pair3_n_per_um,total_n_per_um\n",
+    );
+    k += "0.0,,100.0,-40.5,0,59.5\n0.5,,100.0,0,0,100.0\n";
+    write(d, "neg.csv", &k);
+    let e = refused(
+        &["simulate", &case("c2.toml", "neg.csv")],
+        &["neg.csv row 1", "-40.5", "N/µm", ">= 0"],
+    );
+    assert!(!e.contains("40500000"), "N/m in: {e}");
+    // A missing file: the OS error once, the file and field that named it.
+    let e = refused(
+        &["simulate", &case("c3.toml", "nope.csv")],
+        &["stiffness.table", "c3.toml", "nope.csv"],
+    );
+    assert_eq!(e.matches("os error").count(), 1, "{e}");
+    let c4 = write(
+        d,
+        "c4.toml",
+        "pair = \"nope.toml\"\n[operating]\nspeed_ratio = 0.5\n",
+    );
+    let e = refused(&["simulate", &c4], &["`pair`", "c4.toml", "nope.toml"]);
+    assert_eq!(e.matches("os error").count(), 1, "{e}");
+    let c5 = write(
+        d,
+        "c5.toml",
+        &format!("pair = \"{gp1}\"\n[operating]\nspeed_ratio = 0.5\n[excitation]\nste_table = \"nope.csv\"\n"),
+    );
+    let e = refused(&["simulate", &c5], &["excitation.ste_table", "c5.toml"]);
+    assert_eq!(e.matches("os error").count(), 1, "{e}");
+    let e = refused(
+        &["simulate", d.join("none.toml").to_str().unwrap()],
+        &["none.toml"],
+    );
+    assert_eq!(e.matches("os error").count(), 1, "{e}");
+    // Two speeds in a file: words, not enum debug prints.
+    let c6 = write(
+        d,
+        "c6.toml",
+        &format!("pair = \"{gp1}\"\n[operating]\nspeed_ratio = 0.5\npinion_speed_rad_s = 500\n"),
+    );
+    let e = refused(&["simulate", &c6], &["only one of"]);
+    no_debug(&e);
+    // A sweep file given to simulate.
+    let q = repo("sweeps/quickstart.toml");
+    refused(
+        &["simulate", q.to_str().unwrap()],
+        &["sweep file", "gearsweep sweep"],
+    );
 }
