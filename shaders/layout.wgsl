@@ -18,8 +18,10 @@ const NODE_STRIDE: u32 = 8u;
 const NODE_VEC4S: u32 = 2u;
 // vec4s of the uniform table copy (binding 4) on this adapter.
 const UNIFORM_TABLE_VEC4S: u32 = 4096u;
-// |x_d| above this [µm] (or |dx_d/dτ| above 1e3 times it) is divergence.
-const DIVERGED_UM: f32 = 1000000.0;
+// |x_d| above DIVERGED_SCALES × max(load, backlash, STE, DIVERGED_FLOOR_UM) [µm] (or
+// |dx_d/dτ| above 1e3 times that) is divergence.
+const DIVERGED_SCALES: f32 = 10000.0;
+const DIVERGED_FLOOR_UM: f32 = 1.0;
 
 struct ChunkUniform {
     step_begin: u32,

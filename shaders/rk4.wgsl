@@ -46,8 +46,8 @@ override SLOTS: u32 = 3u;
 // several times cheaper than a storage-buffer one; on GPUs both are uniform broadcasts.
 override TABLES_IN_UNIFORM: bool = false;
 // The shared structs (ChunkUniform, LaneParams, LaneState, Node), the constants (MAX_PERIOD,
-// contact and status codes, DIVERGED_UM, NODE_VEC4S, UNIFORM_TABLE_VEC4S) and `unpack_node`
-// are not declared here: the host prepends the prelude generated from src/model/layout.rs
+// contact and status codes, DIVERGED_SCALES, DIVERGED_FLOOR_UM, NODE_VEC4S,
+// UNIFORM_TABLE_VEC4S) and `unpack_node` are not declared here: the host prepends the prelude generated from src/model/layout.rs
 // (`wgsl_prelude`; shaders/layout.wgsl is a checked-in copy for readers).
 
 // Binding 0: which steps this dispatch takes, and the 2-D grid's row width.
@@ -198,11 +198,19 @@ fn end_cycle(i: u32, q: f32, cyc_sum: f32, cyc_sumsq: f32) {
     states[i].poincare = pc + 1u;
 }
 
-// True unless |q| and |v| are finite and in the physical range (kernel.rs `check_divergence`).
-// The exponent test catches Inf/NaN even where the compiler assumes comparisons see no NaN.
-fn diverged(q: f32, v: f32) -> bool {
+// The lane's divergence limit on |x_d| [µm] (kernel.rs `divergence_limit`): DIVERGED_SCALES
+// times max(|load|, |backlash|, |STE|, DIVERGED_FLOOR_UM).
+fn divergence_limit(lp: LaneParams) -> f32 {
+    let s = max(max(abs(lp.load_um), abs(lp.backlash_um)), max(abs(lp.ste_amplitude_um), DIVERGED_FLOOR_UM));
+    return DIVERGED_SCALES * s;
+}
+
+// True unless |q| and |v| are finite and in the lane's range (kernel.rs `diverged`): |q| < limit
+// and |v| < 1e3 limit. The exponent test catches Inf/NaN even where the compiler assumes
+// comparisons see no NaN.
+fn diverged(q: f32, v: f32, limit: f32) -> bool {
     let inf_or_nan = ((bitcast<u32>(q) & 0x7f800000u) == 0x7f800000u) | ((bitcast<u32>(v) & 0x7f800000u) == 0x7f800000u);
-    return inf_or_nan | !((abs(q) < DIVERGED_UM) & (abs(v) < DIVERGED_UM * 1.0e3));
+    return inf_or_nan | !((abs(q) < limit) & (abs(v) < limit * 1.0e3));
 }
 
 // Nodes n and n + 1 (one step's mid and end nodes) of the table at `table_base`.
@@ -219,6 +227,7 @@ fn integrate(first: u32, i: u32, lane: u32) {
     let m = chunk.steps_per_mesh;
     let table_base = params[first].table * (2u * m + 1u) * NODE_VEC4S;
     let lp = params[i];
+    let limit = divergence_limit(lp);
     let p = Lane(lp.stiffness_gain, lp.damping_gain, lp.load_um, lp.backlash_um, lp.ste_amplitude_um);
 
     var s = Qv(states[i].q, states[i].v);
@@ -257,7 +266,7 @@ fn integrate(first: u32, i: u32, lane: u32) {
         k += seg;
         if (ph == m) {
             ph = 0u;
-            if (diverged(s.q, s.v)) {
+            if (diverged(s.q, s.v, limit)) {
                 status = STATUS_DIVERGED;
             }
         }
@@ -316,7 +325,7 @@ fn integrate(first: u32, i: u32, lane: u32) {
             end_cycle(i, s.q, cyc_sum, cyc_sumsq);
             cyc_sum = 0.0;
             cyc_sumsq = 0.0;
-            if (diverged(s.q, s.v)) {
+            if (diverged(s.q, s.v, limit)) {
                 status = STATUS_DIVERGED;
             }
         }

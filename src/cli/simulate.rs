@@ -53,6 +53,9 @@ struct Report<'a> {
     backlash_um: f64,
     load_n_per_mm: f64,
     damping_ratio: f64,
+    /// Warnings about the run (a transient too short for the free response to decay).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    warnings: Vec<String>,
 }
 
 /// Runs `gearsweep simulate`.
@@ -76,7 +79,11 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         backlash_um: case.point.backlash_um,
         load_n_per_mm: case.point.load_n_per_mm,
         damping_ratio: case.point.damping_ratio,
+        warnings: case.warnings(),
     };
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some(dir) = &args.out {
         write_outputs(&case, dir, args.every, args.timeseries_cycles, &report)?;
     }
@@ -93,7 +100,7 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     }
     if !m.converged {
         eprintln!(
-            "warning: the integration diverged (|x_d| > 1 m or NaN): the response metrics are null"
+            "warning: the integration diverged (|x_d| beyond 1e4 times the lane's scale max(static deflection, backlash, STE amplitude, 1 µm), or NaN): the response metrics are null"
         );
         return Ok(super::Outcome::Diverged { rows: 1, of: 1 });
     }

@@ -90,6 +90,9 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     }
     let est = estimate(&plan, engine.as_mut(), (shard.index, shard.count))?;
     eprintln!("{est}");
+    for w in &plan.warnings {
+        eprintln!("warning: {w}");
+    }
     if args.dry_run {
         eprintln!(
             "--dry-run: nothing integrated, nothing written; --out {}",
@@ -207,7 +210,7 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         }
     );
     if s.diverged > 0 {
-        eprintln!("warning: {} of {} rows diverged (|x_d| > 1 m or NaN): their metrics are empty, converged = false (exit 3)", s.diverged, s.rows);
+        eprintln!("warning: {} of {} rows diverged (|x_d| beyond 1e4 times the lane's scale max(static deflection, backlash, STE amplitude, 1 µm), or NaN): their metrics are empty, converged = false (exit 3)", s.diverged, s.rows);
         return Ok(super::Outcome::Diverged {
             rows: s.diverged,
             of: s.rows,

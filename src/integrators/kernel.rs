@@ -17,7 +17,7 @@
 
 use super::real::Real;
 use crate::model::layout::{
-    contact, status, LaneParams, LaneState, DIVERGED_UM, MAX_PERIOD, NODE_COS, NODE_GAP,
+    contact, status, LaneParams, LaneState, DIVERGED_FLOOR_UM, DIVERGED_SCALES, MAX_PERIOD, NODE_COS, NODE_GAP,
     NODE_KAPPA, NODE_STRIDE,
 };
 
@@ -229,13 +229,25 @@ pub fn end_cycle<T: Real>(s: &mut LaneState<T>, q: T, cyc_sum: T, cyc_sumsq: T) 
     s.poincare += 1;
 }
 
-/// True unless q and v are finite and in the physical range (shader `diverged`): |q| <
-/// [`DIVERGED_UM`] and |v| < 1e3·[`DIVERGED_UM`]. The finiteness test is explicit, as in the
+/// The lane's divergence limit on |x_d| \[µm\] (shader `divergence_limit`):
+/// [`DIVERGED_SCALES`] × max(|F_n/k_m|, |δ|, |A|, [`DIVERGED_FLOOR_UM`]).
+#[inline(always)]
+pub fn divergence_limit<T: Real>(p: &LaneParams<T>) -> T {
+    let s = p
+        .load_um
+        .abs2()
+        .max2(p.backlash_um.abs2())
+        .max2(p.ste_amplitude_um.abs2().max2(T::from_f64(DIVERGED_FLOOR_UM)));
+    T::from_f64(DIVERGED_SCALES) * s
+}
+
+/// True unless q and v are finite and in the lane's range (shader `diverged`): |q| < `limit`
+/// ([`divergence_limit`]) and |v| < 1e3·`limit`. The finiteness test is explicit, as in the
 /// shader, where compilers may assume comparisons never see NaN.
 #[inline(always)]
-pub fn diverged<T: Real>(q: T, v: T) -> bool {
-    let big = T::from_f64(DIVERGED_UM);
-    !(q.is_finite2() & v.is_finite2()) | !((q.abs2() < big) & (v.abs2() < big * T::from_f64(1e3)))
+pub fn diverged<T: Real>(q: T, v: T, limit: T) -> bool {
+    !(q.is_finite2() & v.is_finite2())
+        | !((q.abs2() < limit) & (v.abs2() < limit * T::from_f64(1e3)))
 }
 
 /// Initial state of a lane (before any step).
@@ -269,6 +281,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
     let (h, sixth) = step_sizes::<T>(m);
     let mut q: [T; W] = std::array::from_fn(|l| lanes[l].q);
     let mut v: [T; W] = std::array::from_fn(|l| lanes[l].v);
+    let limit: [T; W] = std::array::from_fn(|l| divergence_limit(&params[l]));
 
     let mut k = k_begin;
     let mut ph = k % m;
@@ -285,7 +298,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         if ph == m {
             ph = 0;
             for l in 0..W {
-                if diverged(q[l], v[l]) {
+                if diverged(q[l], v[l], limit[l]) {
                     lanes[l].status = status::DIVERGED;
                 }
             }
@@ -348,7 +361,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
                 end_cycle(&mut lanes[l], q[l], cyc_sum[l], cyc_sumsq[l]);
                 cyc_sum[l] = T::ZERO;
                 cyc_sumsq[l] = T::ZERO;
-                if diverged(q[l], v[l]) {
+                if diverged(q[l], v[l], limit[l]) {
                     lanes[l].status = status::DIVERGED;
                 }
             }

@@ -4,7 +4,7 @@ use super::layout::LaneParams;
 use super::metrics::{finalize, Metrics};
 use super::operating::OperatingPoint;
 use super::pair_model::{NodeTable, PairModel};
-use super::schedule::Schedule;
+use super::schedule::{e_fold_cycles, Schedule};
 use super::spec::CaseFile;
 use crate::error::Result;
 use crate::integrators::Batch;
@@ -36,7 +36,12 @@ impl Case {
     pub fn resolve(file: CaseFile) -> Result<Self> {
         let pair = PairModel::from_case(&file)?;
         let point = OperatingPoint::from_spec(&file.spec, pair.geometry.backlash_m * 1e6)?;
-        let schedule = Schedule::resolve(&file.spec.integration, point.speed_ratio(&pair))?;
+        let ratio = point.speed_ratio(&pair);
+        let schedule = Schedule::resolve(
+            &file.spec.integration,
+            ratio,
+            e_fold_cycles(ratio, point.damping_ratio),
+        )?;
         let nodes = pair.node_table(schedule.steps_per_mesh)?;
         Ok(Self {
             file,
@@ -45,6 +50,13 @@ impl Case {
             schedule,
             nodes,
         })
+    }
+
+    /// Warnings about the schedule: a transient shorter than the free response needs to
+    /// decay ([`Schedule::transient_warning`]).
+    pub fn warnings(&self) -> Vec<String> {
+        let e = e_fold_cycles(self.point.speed_ratio(&self.pair), self.point.damping_ratio);
+        self.schedule.transient_warning(e).into_iter().collect()
     }
 
     /// The lane parameters (table index 0).

@@ -43,13 +43,21 @@ pub const UNIFORM_TABLE_VEC4S: u32 = 4096;
 pub mod status {
     /// Integrated normally.
     pub const OK: u32 = 0;
-    /// |x_d| exceeded [`super::DIVERGED_UM`] or became NaN: the lane's metrics are not numbers.
+    /// |x_d| exceeded [`super::DIVERGED_SCALES`] lane scales or became NaN: the lane's
+    /// metrics are not numbers.
     pub const DIVERGED: u32 = 1;
 }
 
-/// A lane whose |x_d| exceeds this many µm (1 m), or |dx_d/dτ| 1e3 times that, or whose state
-/// is not finite, is flagged as diverged (see the kernels' `diverged`).
-pub const DIVERGED_UM: f64 = 1.0e6;
+/// Divergence is relative to the lane's own scales: a lane whose |x_d| exceeds
+/// `DIVERGED_SCALES` × its scale s = max(F_n/k_m, δ, A, [`DIVERGED_FLOOR_UM`]) (static
+/// deflection, backlash, STE amplitude, in µm), or |dx_d/dτ| 1e3 times that, or whose state is
+/// not finite, is flagged as diverged (the kernels' `divergence_limit` and `diverged`). A
+/// stable response stays within a few scales (the free flight across δ, the dynamic
+/// amplification of F_n/k_m and A); 1e4 of them is growth no damped lane reaches.
+pub const DIVERGED_SCALES: f64 = 1.0e4;
+/// Least lane scale for the divergence test \[µm\]: 1 µm, so a lane with tiny load, backlash
+/// and STE is still called diverged only beyond 1 cm.
+pub const DIVERGED_FLOOR_UM: f64 = 1.0;
 
 /// Contact-state codes (the three cases of the seed paper §2).
 pub mod contact {
@@ -339,9 +347,11 @@ pub fn wgsl_prelude(uniform_table_vec4s: u32) -> String {
         "vec4s of the uniform table copy (binding 4) on this adapter.",
     );
     s += &format!(
-        "// |x_d| above this [µm] (or |dx_d/dτ| above 1e3 times it) is divergence.\n\
-         const DIVERGED_UM: f32 = {:?};\n\n",
-        DIVERGED_UM as f32
+        "// |x_d| above DIVERGED_SCALES × max(load, backlash, STE, DIVERGED_FLOOR_UM) [µm] (or\n\
+         // |dx_d/dτ| above 1e3 times that) is divergence.\n\
+         const DIVERGED_SCALES: f32 = {:?};\n\
+         const DIVERGED_FLOOR_UM: f32 = {:?};\n\n",
+        DIVERGED_SCALES as f32, DIVERGED_FLOOR_UM as f32
     );
     for decl in [
         ChunkUniform::wgsl_struct(),

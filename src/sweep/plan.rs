@@ -21,7 +21,7 @@
 use super::spec::{Axis, AxisValue, Continuation, Role, SweepFile};
 use crate::error::{Error, Result};
 use crate::model::layout::LaneParams;
-use crate::model::{inline_pair, CaseFile, NodeTable, OperatingPoint, PairModel, Schedule};
+use crate::model::{e_fold_cycles, inline_pair, CaseFile, NodeTable, OperatingPoint, PairModel, Schedule};
 use sha2::{Digest, Sha256};
 use std::ops::Range;
 
@@ -108,6 +108,9 @@ pub struct Plan {
     /// SHA-256 of everything that determines the results (version, resolved documents,
     /// axes, schedule, continuation, chunking): resume and merge compare it.
     pub plan_sha256: String,
+    /// Warnings about the plan (a transient shorter than the slowest decay needs): printed,
+    /// and recorded in run.json.
+    pub warnings: Vec<String>,
 }
 
 /// Default chunk size rule: about 1/16 of the units, at least 1024 and at most 65 536.
@@ -327,16 +330,40 @@ impl Plan {
                 p.validate().map_err(|e| rebad(&a.written, e))?;
             }
         }
-        // 4. The schedule: one M for the whole run, from its smallest speed ratio.
+        // 4. The schedule: one M for the whole run, from its smallest speed ratio; one
+        //    transient, from its slowest free decay (the largest Ω/ξ: the fastest speed with
+        //    the smallest damping ratio of each pair).
         let mut min_ratio = f64::INFINITY;
+        let mut slowest = 0.0f64;
+        let mut undamped = false;
+        let damping = axes[structural..]
+            .iter()
+            .find(|a| a.role == Role::Lane(crate::sweep::keys::LaneField::Damping));
         for c in &combos {
             let mut p = c.base;
             if let Some(si) = speed_axis {
                 apply_lane(&mut p, &axes[si], &axes[si].values[0]);
             }
             min_ratio = min_ratio.min(p.speed_ratio(&c.pair));
+            if let Some(si) = speed_axis {
+                apply_lane(&mut p, &axes[si], &axes[si].values[axes[si].values.len() - 1]);
+            }
+            let max_ratio = p.speed_ratio(&c.pair);
+            let min_xi = damping.map_or(p.damping_ratio, |a| {
+                a.values.iter().map(|v| v.num()).fold(f64::INFINITY, f64::min)
+            });
+            let e = e_fold_cycles(max_ratio, min_xi);
+            if e.is_finite() {
+                slowest = slowest.max(e);
+            } else {
+                undamped = true;
+            }
         }
-        let schedule = Schedule::resolve(&file.case_doc_integration()?, min_ratio)?;
+        let schedule = Schedule::resolve(&file.case_doc_integration()?, min_ratio, slowest)?;
+        let mut warnings: Vec<String> = schedule.transient_warning(slowest).into_iter().collect();
+        if undamped {
+            warnings.extend(schedule.transient_warning(f64::INFINITY));
+        }
         // 5. Node tables, one per distinct pair.
         let mut tables: Vec<NodeTable> = Vec::new();
         for c in &mut combos {
@@ -362,6 +389,7 @@ impl Plan {
             lane_points,
             speeds,
             plan_sha256: String::new(),
+            warnings,
         };
         plan.chunk_lanes = plan
             .file

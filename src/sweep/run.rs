@@ -100,6 +100,9 @@ struct RunJson<'a> {
     timings_s: Timings,
     lane_steps_per_s: f64,
     pairs: Vec<PairJson>,
+    /// The plan's warnings (a transient too short for the slowest decay); absent when none.
+    #[serde(skip_serializing_if = "<[String]>::is_empty")]
+    warnings: &'a [String],
 }
 
 #[derive(Debug, serde::Serialize)]
@@ -424,6 +427,7 @@ pub fn run_sweep(
             0.0
         },
         pairs: pair_json(plan),
+        warnings: &plan.warnings,
     };
     let text = serde_json::to_string_pretty(&rj).map_err(|e| Error::Other(e.to_string()))?;
     crate::io::write_atomic(&dir.join("run.json"), text.as_bytes())?;

@@ -175,7 +175,8 @@ fn shader_validates_and_its_structs_match_layout_rs() {
     assert_eq!(konst("SEPARATED"), layout::contact::SEPARATED as f64);
     assert_eq!(konst("BACK"), layout::contact::BACK as f64);
     assert_eq!(konst("STATUS_DIVERGED"), layout::status::DIVERGED as f64);
-    assert_eq!(konst("DIVERGED_UM"), layout::DIVERGED_UM);
+    assert_eq!(konst("DIVERGED_SCALES"), layout::DIVERGED_SCALES);
+    assert_eq!(konst("DIVERGED_FLOOR_UM"), layout::DIVERGED_FLOOR_UM);
     assert_eq!(konst("NODE_STRIDE"), layout::NODE_STRIDE as f64);
     assert_eq!(konst("NODE_VEC4S"), (layout::NODE_STRIDE / 4) as f64);
     // Five bindings in group 0, and the pipeline overrides.

@@ -265,3 +265,110 @@ fn messages_name_the_right_field_in_user_units() {
         &["sweep file", "gearsweep sweep"],
     );
 }
+
+/// Item 15: the default transient covers 14 e-folds of the slowest free decay (Ω/(2πξ) mesh
+/// cycles each); a user-set transient that is shorter is kept, with a warning in the output
+/// and in run.json.
+#[test]
+fn the_default_transient_scales_with_the_slowest_decay() {
+    let fig06 = repo("sweeps/paper/fig06.toml");
+    let fig06 = fig06.to_str().unwrap();
+    let fast = "operating.pinion_speed_rad_s=300000";
+    let o = gearsweep(&["simulate", fig06, "--json", "--set", fast]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let omega = v["speed_ratio"].as_f64().unwrap();
+    let need = (14.0 * omega / (2.0 * std::f64::consts::PI * 0.12)).ceil();
+    assert_eq!(v["transient_mesh_cycles"].as_f64(), Some(need), "{v}");
+    assert_eq!(v["regime"], "no_impact", "{v}");
+    assert!(v["dte_pp_um"].as_f64().unwrap() < 1e-3, "{v}");
+    assert!(v.get("warnings").is_none() && !stderr(&o).contains("warning"));
+    // The shipped case at its own speed keeps the 200-cycle default.
+    let v = json(&["simulate", fig06, "--json"]);
+    assert_eq!(v["transient_mesh_cycles"], 200);
+    // A user-set transient that is too short: kept, and said.
+    let set = "integration.transient_mesh_cycles=200";
+    let o = gearsweep(&["simulate", fig06, "--json", "--set", fast, "--set", set]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["transient_mesh_cycles"], 200);
+    let w = v["warnings"][0].as_str().unwrap_or_default();
+    assert!(w.contains("transient_mesh_cycles = 200") && w.contains(&format!("{need}")), "{v}");
+    assert!(stderr(&o).contains("warning: transient_mesh_cycles = 200"));
+    // In a sweep: stderr and run.json.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let small = super::common::fixture("small.toml");
+    let o = gearsweep(&[
+        "sweep",
+        small.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--set",
+        "integration.transient_mesh_cycles=10",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("warning: transient_mesh_cycles = 10"), "{}", stderr(&o));
+    let rj: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
+    assert!(rj["warnings"][0].as_str().unwrap().contains("transient_mesh_cycles = 10"), "{rj}");
+}
+
+/// Item 16: divergence is relative to the lane's scales (static deflection, backlash, STE):
+/// a whole case scaled by 1e6 (load, backlash and STE amplitude; the equation is homogeneous
+/// in them) is a large stable response, not diverged, and scales; a parametrically unstable
+/// lane still diverges. Both engines (the GPU one where an adapter exists).
+#[test]
+fn divergence_is_relative_to_the_lanes_own_scales() {
+    let dir = tempfile::tempdir().unwrap();
+    let gp1 = repo("sweeps/pairs/gp1.toml");
+    let case = |name: &str, scale: f64| {
+        write(
+            dir.path(),
+            name,
+            &format!(
+                "pair = {:?}\n[dynamics]\ndamping_ratio = 0.12\nnatural_frequency_hz = 4419.0\n\
+                 [operating]\nspeed_ratio = 0.8\nload_n_per_mm = {:e}\nbacklash_um = {:e}\n\
+                 [excitation]\nste_amplitude_um = {:e}\n",
+                gp1.to_str().unwrap(),
+                10.0 * scale,
+                20.0 * scale,
+                2.0 * scale
+            ),
+        )
+    };
+    let small = case("s.toml", 1.0);
+    let big = case("b.toml", 1e6);
+    let unstable = write(
+        dir.path(),
+        "u.toml",
+        &format!(
+            "pair = {:?}\n[dynamics]\ndamping_ratio = 0.0\nnatural_frequency_hz = 4419.0\n[operating]\nspeed_ratio = 2.0\nbacklash_um = 0.0\n",
+            gp1.to_str().unwrap()
+        ),
+    );
+    let mut engines = vec![("cpu", 1e-6)];
+    if super::common::have_gpu() {
+        engines.push(("gpu", 1e-3));
+    }
+    for (backend, tol) in engines {
+        let s = json(&["simulate", &small, "--json", "--backend", backend]);
+        let b = json(&["simulate", &big, "--json", "--backend", backend]);
+        assert_eq!(b["converged"], true, "{backend}: {b}");
+        let pp = |v: &serde_json::Value| v["dte_pp_um"].as_f64().unwrap();
+        assert!(pp(&b) > 1e6, "{backend}: a response beyond the old 1 m test: {b}");
+        assert!(
+            (pp(&b) / pp(&s) / 1e6 - 1.0).abs() < tol,
+            "{backend}: {} vs {}",
+            pp(&b),
+            pp(&s)
+        );
+        assert_eq!(b["regime"], s["regime"], "{backend}");
+        let o = gearsweep(&["simulate", &unstable, "--json", "--backend", backend]);
+        assert_eq!(o.status.code(), Some(3), "{backend}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["converged"], false, "{backend}");
+    }
+}
