@@ -60,6 +60,9 @@ struct Report<'a> {
 
 /// Runs `gearsweep simulate`.
 pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
+    if let Some(dir) = &args.out {
+        refuse_sweep_dir(dir)?;
+    }
     let case = Case::resolve(CaseFile::load_with(
         &args.file,
         &args.sets,
@@ -105,6 +108,34 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         return Ok(super::Outcome::Diverged { rows: 1, of: 1 });
     }
     Ok(super::Outcome::Done)
+}
+
+/// Refuses (exit 2) an `--out` that holds a sweep run, or is a folder of one (`maps/`): the
+/// files of simulate would mix with the sweep's.
+fn refuse_sweep_dir(dir: &std::path::Path) -> gearsweep::Result<()> {
+    let abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    for d in abs.ancestors().take(2) {
+        if gearsweep::sweep::output::MARKERS
+            .iter()
+            .any(|m| d.join(m).is_file())
+        {
+            return Err(Error::input(
+                "--out",
+                dir.display(),
+                format!(
+                    "{} holds a sweep run ({}): simulate writes timeseries.csv, metrics.json and dte.png, which must not mix with a sweep's files; choose another directory",
+                    d.display(),
+                    gearsweep::sweep::output::MARKERS
+                        .iter()
+                        .filter(|m| d.join(m).is_file())
+                        .copied()
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn summary(case: &Case, m: &Metrics, note: &str) -> String {

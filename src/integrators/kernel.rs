@@ -17,8 +17,8 @@
 
 use super::real::Real;
 use crate::model::layout::{
-    contact, status, LaneParams, LaneState, DIVERGED_FLOOR_UM, DIVERGED_SCALES, MAX_PERIOD, NODE_COS, NODE_GAP,
-    NODE_KAPPA, NODE_STRIDE,
+    contact, status, LaneParams, LaneState, DIVERGED_FLOOR_UM, DIVERGED_SCALES, MAX_PERIOD,
+    NODE_COS, NODE_GAP, NODE_KAPPA, NODE_STRIDE,
 };
 
 /// The backlash law g(u) for total backlash δ ≥ 0, branch-free.
@@ -233,11 +233,11 @@ pub fn end_cycle<T: Real>(s: &mut LaneState<T>, q: T, cyc_sum: T, cyc_sumsq: T) 
 /// [`DIVERGED_SCALES`] × max(|F_n/k_m|, |δ|, |A|, [`DIVERGED_FLOOR_UM`]).
 #[inline(always)]
 pub fn divergence_limit<T: Real>(p: &LaneParams<T>) -> T {
-    let s = p
-        .load_um
-        .abs2()
-        .max2(p.backlash_um.abs2())
-        .max2(p.ste_amplitude_um.abs2().max2(T::from_f64(DIVERGED_FLOOR_UM)));
+    let s = p.load_um.abs2().max2(p.backlash_um.abs2()).max2(
+        p.ste_amplitude_um
+            .abs2()
+            .max2(T::from_f64(DIVERGED_FLOOR_UM)),
+    );
     T::from_f64(DIVERGED_SCALES) * s
 }
 

@@ -191,7 +191,10 @@ mod tests {
         let s = Schedule::resolve(&user, 1.0, e).unwrap();
         assert_eq!(s.transient_mesh_cycles, 200);
         let w = s.transient_warning(e).unwrap();
-        assert!(w.contains("transient_mesh_cycles = 200") && w.contains("3603"), "{w}");
+        assert!(
+            w.contains("transient_mesh_cycles = 200") && w.contains("3603"),
+            "{w}"
+        );
         // Undamped: the minimum, and a warning that the transient never decays.
         let s = Schedule::resolve(&d, 1.0, f64::INFINITY).unwrap();
         assert_eq!(s.transient_mesh_cycles, DEFAULT_TRANSIENT_CYCLES);
@@ -200,7 +203,10 @@ mod tests {
         let s = Schedule::resolve(&d, 1.0, e).unwrap();
         assert_eq!(s.transient_mesh_cycles, MAX_DEFAULT_TRANSIENT_CYCLES);
         assert!(s.transient_warning(e).is_some());
-        assert!(s.transient_warning(f64::INFINITY).unwrap().contains("never decays"));
+        assert!(s
+            .transient_warning(f64::INFINITY)
+            .unwrap()
+            .contains("never decays"));
     }
 
     #[test]

@@ -334,7 +334,7 @@ pub fn apply_overrides_in(
             for (t, group) in ONE_OF {
                 if t == table && group.contains(&last) {
                     if let Some(tab) = doc.get_mut(t).and_then(|x| x.as_table_mut()) {
-                        tab.retain(|k, _| k == last || !group.contains(&k.as_ref()));
+                        tab.retain(|k, _| k == last || !group.contains(&k));
                     }
                 }
             }

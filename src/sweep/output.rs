@@ -15,6 +15,8 @@ use std::path::{Path, PathBuf};
 
 /// Name of the resume manifest in the output directory.
 pub const MANIFEST: &str = "manifest.json";
+/// Files that mark a directory as a sweep's output (`simulate --out` refuses it).
+pub const MARKERS: [&str; 2] = [MANIFEST, "run.json"];
 /// Directory of the chunk files.
 pub const CHUNK_DIR: &str = "chunks";
 

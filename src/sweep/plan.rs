@@ -21,7 +21,9 @@
 use super::spec::{Axis, AxisValue, Continuation, Role, SweepFile};
 use crate::error::{Error, Result};
 use crate::model::layout::LaneParams;
-use crate::model::{e_fold_cycles, inline_pair, CaseFile, NodeTable, OperatingPoint, PairModel, Schedule};
+use crate::model::{
+    e_fold_cycles, inline_pair, CaseFile, NodeTable, OperatingPoint, PairModel, Schedule,
+};
 use sha2::{Digest, Sha256};
 use std::ops::Range;
 
@@ -346,11 +348,18 @@ impl Plan {
             }
             min_ratio = min_ratio.min(p.speed_ratio(&c.pair));
             if let Some(si) = speed_axis {
-                apply_lane(&mut p, &axes[si], &axes[si].values[axes[si].values.len() - 1]);
+                apply_lane(
+                    &mut p,
+                    &axes[si],
+                    &axes[si].values[axes[si].values.len() - 1],
+                );
             }
             let max_ratio = p.speed_ratio(&c.pair);
             let min_xi = damping.map_or(p.damping_ratio, |a| {
-                a.values.iter().map(|v| v.num()).fold(f64::INFINITY, f64::min)
+                a.values
+                    .iter()
+                    .map(|v| v.num())
+                    .fold(f64::INFINITY, f64::min)
             });
             let e = e_fold_cycles(max_ratio, min_xi);
             if e.is_finite() {

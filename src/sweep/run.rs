@@ -100,6 +100,9 @@ struct RunJson<'a> {
     timings_s: Timings,
     lane_steps_per_s: f64,
     pairs: Vec<PairJson>,
+    /// How this run.json came to be, where it is not the run's own record (a rewrite).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    note: Option<String>,
     /// The plan's warnings (a transient too short for the slowest decay); absent when none.
     #[serde(skip_serializing_if = "<[String]>::is_empty")]
     warnings: &'a [String],
@@ -196,6 +199,58 @@ pub fn run_sweep(
                         old.rows
                     )));
                 }
+                // run.json is checked against this plan and file; where it is not this run's
+                // (unreadable, another plan, rows, or an edited file, e.g. new [[output.map]]
+                // tables), the maps are redrawn from results.csv and run.json is rewritten.
+                let why = stale_run_json(dir, plan, rows, diverged);
+                let mut maps = vec![];
+                if let Some(why) = &why {
+                    eprintln!(
+                        "note: run.json {why}: rewriting it{}",
+                        if n == 1 && !plan.file.maps.is_empty() {
+                            " and redrawing the maps"
+                        } else {
+                            ""
+                        }
+                    );
+                    let tm = Instant::now();
+                    if n == 1 {
+                        maps = output::draw_maps(
+                            &results,
+                            &plan.file.maps,
+                            &dir.join("maps"),
+                            &output::resonance(plan),
+                        )?;
+                    }
+                    let engines = engines_used(&old.done);
+                    let total_s = t0.elapsed().as_secs_f64() + plan_s;
+                    write_run_json(
+                        dir,
+                        plan,
+                        opts,
+                        RunJsonParts {
+                            engines,
+                            shard: [k, n],
+                            rows,
+                            diverged,
+                            lane_steps: 0,
+                            chunks: old.chunks.len(),
+                            chunks_reused: old.chunks.len(),
+                            rejected: &[],
+                            timings_s: Timings {
+                                plan: plan_s,
+                                integrate: 0.0,
+                                write: 0.0,
+                                maps: tm.elapsed().as_secs_f64(),
+                                total: total_s,
+                            },
+                            integrate_s: 0.0,
+                            note: Some(format!(
+                                "rewritten by a --resume of the complete run (run.json {why}); the results were computed earlier: timings and lane_steps are this process's"
+                            )),
+                        },
+                    )?;
+                }
                 return Ok(RunSummary {
                     diverged,
                     results,
@@ -206,7 +261,7 @@ pub fn run_sweep(
                     lane_steps: 0,
                     integrate_s: 0.0,
                     total_s: t0.elapsed().as_secs_f64() + plan_s,
-                    maps: vec![],
+                    maps,
                 });
             }
             if old.plan_sha256 != manifest.plan_sha256 || old.shard != manifest.shard {
@@ -371,66 +426,30 @@ pub fn run_sweep(
     };
     let maps_s = tm.elapsed().as_secs_f64();
     let total_s = t0.elapsed().as_secs_f64() + plan_s;
-    let engines = engines_used(&manifest.done);
-    let (backend, engine_note) = if engines.len() <= 1 {
-        (opts.backend.clone(), opts.backend_note.clone())
-    } else {
-        let mut b: Vec<&str> = engines.iter().map(|e| e.backend.as_str()).collect();
-        b.sort_unstable();
-        b.dedup();
-        (
-            format!("mixed ({})", b.join(", ")),
-            format!("{} engines: see engines (chunks per engine)", engines.len()),
-        )
-    };
-    let rj = RunJson {
-        gearsweep_version: env!("CARGO_PKG_VERSION"),
-        file: &plan.file.path,
-        input_sha256: &plan.file.input_sha256,
-        plan_sha256: &plan.plan_sha256,
-        sets: &plan.file.sets,
-        sweep: SweepJson {
-            axes: &plan.axes,
-            continuation: plan.continuation,
-            chunk_lanes: plan.chunk_lanes,
-            maps: plan
-                .file
-                .maps
-                .iter()
-                .map(|m| serde_json::json!({ "x": m.x, "y": m.y, "metric": m.metric, "where": m.filters, "name": m.name }))
-                .collect(),
+    write_run_json(
+        dir,
+        plan,
+        opts,
+        RunJsonParts {
+            engines: engines_used(&manifest.done),
+            shard: [k, n],
+            rows,
+            diverged,
+            lane_steps,
+            chunks: chunks.len(),
+            chunks_reused: reused,
+            rejected: &rejected,
+            timings_s: Timings {
+                plan: plan_s,
+                integrate: integrate_s,
+                write: write_s,
+                maps: maps_s,
+                total: total_s,
+            },
+            integrate_s,
+            note: None,
         },
-        backend: &backend,
-        engine: &engine_note,
-        engines,
-        shard: [k, n],
-        lanes: rows,
-        points: plan.points,
-        rows,
-        diverged_rows: diverged,
-        steps_per_lane: plan.schedule.total_steps(),
-        schedule: &plan.schedule,
-        lane_steps,
-        chunks: chunks.len(),
-        chunks_reused: reused,
-        chunks_rejected: &rejected,
-        timings_s: Timings {
-            plan: plan_s,
-            integrate: integrate_s,
-            write: write_s,
-            maps: maps_s,
-            total: total_s,
-        },
-        lane_steps_per_s: if integrate_s > 0.0 {
-            lane_steps as f64 / integrate_s
-        } else {
-            0.0
-        },
-        pairs: pair_json(plan),
-        warnings: &plan.warnings,
-    };
-    let text = serde_json::to_string_pretty(&rj).map_err(|e| Error::Other(e.to_string()))?;
-    crate::io::write_atomic(&dir.join("run.json"), text.as_bytes())?;
+    )?;
     output::write_manifest(
         dir,
         &Manifest {
@@ -453,6 +472,125 @@ pub fn run_sweep(
         total_s,
         maps,
     })
+}
+
+/// What [`write_run_json`] takes besides the plan and the options.
+struct RunJsonParts<'a> {
+    engines: Vec<EngineJson>,
+    shard: [usize; 2],
+    rows: usize,
+    diverged: usize,
+    lane_steps: u64,
+    chunks: usize,
+    chunks_reused: usize,
+    rejected: &'a [String],
+    timings_s: Timings,
+    integrate_s: f64,
+    note: Option<String>,
+}
+
+/// The `[[output.map]]` tables as run.json records them.
+fn maps_json(plan: &Plan) -> Vec<serde_json::Value> {
+    plan.file
+        .maps
+        .iter()
+        .map(|m| serde_json::json!({ "x": m.x, "y": m.y, "metric": m.metric, "where": m.filters, "name": m.name }))
+        .collect()
+}
+
+/// Writes `DIR/run.json` atomically.
+fn write_run_json(dir: &Path, plan: &Plan, opts: &RunOptions, parts: RunJsonParts) -> Result<()> {
+    // This process's engine; on a rewrite (a note, nothing integrated) the one engine that
+    // computed the chunks; "mixed" when several did.
+    let (backend, engine_note) = match parts.engines.as_slice() {
+        [e] if parts.note.is_some() => (e.backend.clone(), e.engine.clone()),
+        [] | [_] => (opts.backend.clone(), opts.backend_note.clone()),
+        many => {
+            let mut b: Vec<&str> = many.iter().map(|e| e.backend.as_str()).collect();
+            b.sort_unstable();
+            b.dedup();
+            (
+                format!("mixed ({})", b.join(", ")),
+                format!("{} engines: see engines (chunks per engine)", many.len()),
+            )
+        }
+    };
+    let rj = RunJson {
+        gearsweep_version: env!("CARGO_PKG_VERSION"),
+        file: &plan.file.path,
+        input_sha256: &plan.file.input_sha256,
+        plan_sha256: &plan.plan_sha256,
+        sets: &plan.file.sets,
+        sweep: SweepJson {
+            axes: &plan.axes,
+            continuation: plan.continuation,
+            chunk_lanes: plan.chunk_lanes,
+            maps: maps_json(plan),
+        },
+        backend: &backend,
+        engine: &engine_note,
+        engines: parts.engines,
+        shard: parts.shard,
+        lanes: parts.rows,
+        points: plan.points,
+        rows: parts.rows,
+        diverged_rows: parts.diverged,
+        steps_per_lane: plan.schedule.total_steps(),
+        schedule: &plan.schedule,
+        lane_steps: parts.lane_steps,
+        chunks: parts.chunks,
+        chunks_reused: parts.chunks_reused,
+        chunks_rejected: parts.rejected,
+        timings_s: parts.timings_s,
+        lane_steps_per_s: if parts.integrate_s > 0.0 {
+            parts.lane_steps as f64 / parts.integrate_s
+        } else {
+            0.0
+        },
+        pairs: pair_json(plan),
+        warnings: &plan.warnings,
+        note: parts.note,
+    };
+    let text = serde_json::to_string_pretty(&rj).map_err(|e| Error::Other(e.to_string()))?;
+    crate::io::write_atomic(&dir.join("run.json"), text.as_bytes())?;
+    Ok(())
+}
+
+/// Why `DIR/run.json` is not the record of this finished run (`None` when it is): unreadable,
+/// another plan, file or `--set` values (an edited `[[output.map]]` changes the file), or
+/// other row counts.
+fn stale_run_json(dir: &Path, plan: &Plan, rows: usize, diverged: usize) -> Option<String> {
+    let path = dir.join("run.json");
+    let v: serde_json::Value = match std::fs::read(&path) {
+        Err(e) => return Some(format!("cannot be read ({e})")),
+        Ok(b) => match serde_json::from_slice(&b) {
+            Ok(v) => v,
+            Err(e) => return Some(format!("is not valid JSON ({e})")),
+        },
+    };
+    let want = [
+        ("plan_sha256", serde_json::json!(plan.plan_sha256)),
+        ("input_sha256", serde_json::json!(plan.file.input_sha256)),
+        ("sets", serde_json::json!(plan.file.sets)),
+        ("rows", serde_json::json!(rows)),
+        ("diverged_rows", serde_json::json!(diverged)),
+    ];
+    for (k, w) in want {
+        if v.get(k) != Some(&w) {
+            return Some(if k == "input_sha256" {
+                "records another version of the sweep file (edited since, e.g. its [[output.map]] tables)".to_string()
+            } else {
+                format!(
+                    "has {k} = {}, this run {w}",
+                    v.get(k).map_or("(none)".into(), |x| x.to_string())
+                )
+            });
+        }
+    }
+    if v.pointer("/sweep/maps") != Some(&serde_json::json!(maps_json(plan))) {
+        return Some("records other [[output.map]] tables".into());
+    }
+    None
 }
 
 /// One finished chunk, as `manifest.json` records it.
@@ -553,7 +691,7 @@ fn occupied(dir: &Path, old: &Manifest, new: &Manifest) -> String {
     let on_disk = old.done.len();
     match (same, old.complete) {
         (true, true) => format!(
-            "already holds this sweep, complete ({} rows in results.csv): nothing is left to do; pass --force to run it again from scratch, or choose another directory",
+            "already holds this sweep, complete ({} rows in results.csv): nothing is left to do; pass --resume to check it (and redraw edited [[output.map]] tables), --force to run it again from scratch, or choose another directory",
             old.rows
         ),
         (true, false) => format!(

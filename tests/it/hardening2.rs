@@ -293,7 +293,10 @@ fn the_default_transient_scales_with_the_slowest_decay() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["transient_mesh_cycles"], 200);
     let w = v["warnings"][0].as_str().unwrap_or_default();
-    assert!(w.contains("transient_mesh_cycles = 200") && w.contains(&format!("{need}")), "{v}");
+    assert!(
+        w.contains("transient_mesh_cycles = 200") && w.contains(&format!("{need}")),
+        "{v}"
+    );
     assert!(stderr(&o).contains("warning: transient_mesh_cycles = 200"));
     // In a sweep: stderr and run.json.
     let dir = tempfile::tempdir().unwrap();
@@ -310,10 +313,20 @@ fn the_default_transient_scales_with_the_slowest_decay() {
         "integration.transient_mesh_cycles=10",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("warning: transient_mesh_cycles = 10"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning: transient_mesh_cycles = 10"),
+        "{}",
+        stderr(&o)
+    );
     let rj: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
-    assert!(rj["warnings"][0].as_str().unwrap().contains("transient_mesh_cycles = 10"), "{rj}");
+    assert!(
+        rj["warnings"][0]
+            .as_str()
+            .unwrap()
+            .contains("transient_mesh_cycles = 10"),
+        "{rj}"
+    );
 }
 
 /// Item 16: divergence is relative to the lane's scales (static deflection, backlash, STE):
@@ -358,7 +371,10 @@ fn divergence_is_relative_to_the_lanes_own_scales() {
         let b = json(&["simulate", &big, "--json", "--backend", backend]);
         assert_eq!(b["converged"], true, "{backend}: {b}");
         let pp = |v: &serde_json::Value| v["dte_pp_um"].as_f64().unwrap();
-        assert!(pp(&b) > 1e6, "{backend}: a response beyond the old 1 m test: {b}");
+        assert!(
+            pp(&b) > 1e6,
+            "{backend}: a response beyond the old 1 m test: {b}"
+        );
         assert!(
             (pp(&b) / pp(&s) / 1e6 - 1.0).abs() < tol,
             "{backend}: {} vs {}",
@@ -371,4 +387,142 @@ fn divergence_is_relative_to_the_lanes_own_scales() {
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         assert_eq!(v["converged"], false, "{backend}");
     }
+}
+
+fn small_sweep(dir: &Path, extra: &str) -> String {
+    let text = std::fs::read_to_string(super::common::fixture("small.toml")).unwrap();
+    write(dir, "sm.toml", &(text + extra))
+}
+
+fn sweep(file: &str, out: &Path, more: &[&str]) -> std::process::Output {
+    let mut a = vec![
+        "sweep",
+        file,
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ];
+    a.extend_from_slice(more);
+    gearsweep(&a)
+}
+
+/// Item 17 (its last point): resuming a complete run after editing only `[[output.map]]`
+/// draws the new maps (and records them in run.json).
+#[test]
+fn resuming_a_complete_run_draws_edited_maps() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = small_sweep(dir.path(), "");
+    let out = dir.path().join("o");
+    let o = sweep(&file, &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let results = std::fs::read(out.join("results.csv")).unwrap();
+    let n_maps = std::fs::read_dir(out.join("maps")).unwrap().count();
+    small_sweep(
+        dir.path(),
+        "\n[[output.map]]\nx = \"speed_ratio\"\ny = \"backlash_um\"\nmetric = \"dynamic_factor\"\nwhere = { load_n_per_mm = 50 }\n",
+    );
+    let o = sweep(&file, &out, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let maps: Vec<String> = std::fs::read_dir(out.join("maps"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(maps.len() > n_maps, "{maps:?}");
+    assert!(
+        maps.iter()
+            .any(|m| m.contains("dynamic_factor") && m.ends_with(".png")),
+        "{maps:?}"
+    );
+    assert_eq!(
+        std::fs::read(out.join("results.csv")).unwrap(),
+        results,
+        "nothing recomputed"
+    );
+    let rj: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(rj["sweep"]["maps"].as_array().unwrap().len(), 2, "{rj}");
+}
+
+/// Item 18: `simulate --out` into a sweep directory is refused; a complete run's corrupt
+/// run.json is rewritten on resume; the load-speed map's comment has the loads the right way.
+#[test]
+fn smaller_items_of_issue_10() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = small_sweep(dir.path(), "");
+    let out = dir.path().join("o");
+    let o = sweep(&file, &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let fig06 = repo("sweeps/paper/fig06.toml");
+    let listing = |p: &Path| {
+        let mut v: Vec<String> = walk(p);
+        v.sort();
+        v
+    };
+    let before = listing(&out);
+    for target in [out.clone(), out.join("maps")] {
+        refused(
+            &[
+                "simulate",
+                fig06.to_str().unwrap(),
+                "--out",
+                target.to_str().unwrap(),
+            ],
+            &["--out", "holds a sweep run"],
+        );
+    }
+    assert_eq!(
+        listing(&out),
+        before,
+        "a refused simulate wrote into the sweep"
+    );
+    // A corrupt run.json of a complete run: verified and rewritten by --resume.
+    let good: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
+    std::fs::write(out.join("run.json"), "{ truncated").unwrap();
+    let o = sweep(&file, &out, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("run.json"), "{}", stderr(&o));
+    let rj: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
+    for k in [
+        "plan_sha256",
+        "input_sha256",
+        "rows",
+        "points",
+        "schedule",
+        "sweep",
+        "pairs",
+    ] {
+        assert_eq!(rj[k], good[k], "{k}");
+    }
+    assert_eq!(rj["engines"], good["engines"]);
+    assert!(rj["note"].as_str().unwrap().contains("rewritten"), "{rj}");
+    // An intact run.json is left as it is.
+    let text = std::fs::read(out.join("run.json")).unwrap();
+    let o = sweep(&file, &out, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(out.join("run.json")).unwrap(), text);
+    // sweeps/load_speed_map.toml: heavy loads reach the back flank, light loads only separate.
+    let c = std::fs::read_to_string(repo("sweeps/load_speed_map.toml")).unwrap();
+    let head: String = c.lines().take(5).collect::<Vec<_>>().join(" ");
+    let heavy = head.find("heavy loads").unwrap();
+    let light = head.find("light").unwrap();
+    let back = head.find("back flank").unwrap();
+    let sep = head.find("only separate").unwrap();
+    assert!(heavy < back && back < light && light < sep, "{head}");
+}
+
+fn walk(p: &Path) -> Vec<String> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(p).unwrap() {
+        let e = e.unwrap();
+        let path = e.path();
+        if path.is_dir() {
+            v.extend(walk(&path));
+        } else {
+            v.push(path.display().to_string());
+        }
+    }
+    v
 }
