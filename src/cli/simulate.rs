@@ -6,7 +6,7 @@ use gearsweep::integrators::backend::{open_engine, Backend};
 use gearsweep::integrators::cpu::{trajectory, Sample};
 use gearsweep::integrators::Control;
 use gearsweep::model::layout::contact;
-use gearsweep::model::{poincare_samples, Case, Metrics};
+use gearsweep::model::{poincare_samples, Case, CaseFile, Metrics};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -58,11 +58,21 @@ struct Report<'a> {
     damping_ratio: f64,
     /// The last `integration.poincare_samples` Poincaré samples x_d \[µm\], oldest first.
     poincare_um: Vec<f64>,
+    /// Warnings about the run (a transient too short for the free response to decay).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    warnings: Vec<String>,
 }
 
 /// Runs `gearsweep simulate`.
 pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
-    let case = Case::load(&args.file, &args.sets)?;
+    if let Some(dir) = &args.out {
+        refuse_sweep_dir(dir)?;
+    }
+    let case = Case::resolve(CaseFile::load_with(
+        &args.file,
+        &args.sets,
+        &gearsweep::sweep::keys::bare_set_key,
+    )?)?;
     let (mut engine, note) = open_engine(args.backend, args.adapter.as_deref())?;
     let states = engine.run(&case.batch(), &Control::default())?;
     let m = case.metrics(&states[0]);
@@ -83,7 +93,11 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         } else {
             Vec::new()
         },
+        warnings: case.warnings(),
     };
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some(dir) = &args.out {
         write_outputs(&case, dir, args.every, args.timeseries_cycles, &report)?;
     }
@@ -100,7 +114,7 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     }
     if !m.converged {
         eprintln!(
-            "warning: the integration diverged (|x_d| > 1 m or NaN): the response metrics are null"
+            "warning: the integration diverged (|x_d| beyond 1e4 times the lane's scale max(static deflection, backlash, STE amplitude, 1 µm), or NaN): the response metrics are null"
         );
         return Ok(super::Outcome::Diverged { rows: 1, of: 1 });
     }
@@ -112,6 +126,34 @@ fn normal_load(case: &Case) -> Option<f64> {
     let g = &case.pair.geometry;
     g.is_helical()
         .then(|| case.point.load_n_per_mm * g.normal_force_factor())
+}
+
+/// Refuses (exit 2) an `--out` that holds a sweep run, or is a folder of one (`maps/`): the
+/// files of simulate would mix with the sweep's.
+fn refuse_sweep_dir(dir: &std::path::Path) -> gearsweep::Result<()> {
+    let abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    for d in abs.ancestors().take(2) {
+        if gearsweep::sweep::output::MARKERS
+            .iter()
+            .any(|m| d.join(m).is_file())
+        {
+            return Err(Error::input(
+                "--out",
+                dir.display(),
+                format!(
+                    "{} holds a sweep run ({}): simulate writes timeseries.csv, metrics.json and dte.png, which must not mix with a sweep's files; choose another directory",
+                    d.display(),
+                    gearsweep::sweep::output::MARKERS
+                        .iter()
+                        .filter(|m| d.join(m).is_file())
+                        .copied()
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn summary(case: &Case, m: &Metrics, note: &str) -> String {

@@ -17,8 +17,8 @@
 
 use super::real::Real;
 use crate::model::layout::{
-    contact, status, LaneParams, LaneState, DIVERGED_UM, FOURIER_SUMS, MAX_PERIOD, NODE_COS,
-    NODE_GAP, NODE_KAPPA, NODE_STRIDE, NODE_TRIG, POINCARE_RING,
+    contact, status, LaneParams, LaneState, DIVERGED_FLOOR_UM, DIVERGED_SCALES, FOURIER_SUMS,
+    MAX_PERIOD, NODE_COS, NODE_GAP, NODE_KAPPA, NODE_STRIDE, NODE_TRIG, POINCARE_RING,
 };
 
 /// The backlash law g(u) for total backlash δ ≥ 0, branch-free.
@@ -268,21 +268,38 @@ pub fn end_cycle<T: Real>(
     s.poincare += 1;
 }
 
-/// True unless q and v are finite and in the physical range (shader `diverged`): |q| <
-/// [`DIVERGED_UM`] and |v| < 1e3·[`DIVERGED_UM`]. The finiteness test is explicit, as in the
+/// The lane's divergence limit on |x_d| \[µm\] (shader `divergence_limit`):
+/// [`DIVERGED_SCALES`] × max(|F_n/k_m|, |δ|, |A|, [`DIVERGED_FLOOR_UM`]).
+#[inline(always)]
+pub fn divergence_limit<T: Real>(p: &LaneParams<T>) -> T {
+    let s = p.load_um.abs2().max2(p.backlash_um.abs2()).max2(
+        p.ste_amplitude_um
+            .abs2()
+            .max2(T::from_f64(DIVERGED_FLOOR_UM)),
+    );
+    T::from_f64(DIVERGED_SCALES) * s
+}
+
+/// True unless q and v are finite and in the lane's range (shader `diverged`): |q| < `limit`
+/// ([`divergence_limit`]) and |v| < 1e3·`limit`. The finiteness test is explicit, as in the
 /// shader, where compilers may assume comparisons never see NaN.
 #[inline(always)]
-pub fn diverged<T: Real>(q: T, v: T) -> bool {
-    let big = T::from_f64(DIVERGED_UM);
-    !(q.is_finite2() & v.is_finite2()) | !((q.abs2() < big) & (v.abs2() < big * T::from_f64(1e3)))
+pub fn diverged<T: Real>(q: T, v: T, limit: T) -> bool {
+    !(q.is_finite2() & v.is_finite2())
+        | !((q.abs2() < limit) & (v.abs2() < limit * T::from_f64(1e3)))
 }
 
 /// Flags the lanes whose state left the physical range (per mesh cycle; kept out of line so
 /// the step loops keep their registers).
 #[inline(never)]
-fn flag_diverged<T: Real, const W: usize>(lanes: &mut [LaneState<T>], q: &[T; W], v: &[T; W]) {
+fn flag_diverged<T: Real, const W: usize>(
+    lanes: &mut [LaneState<T>],
+    q: &[T; W],
+    v: &[T; W],
+    limit: &[T; W],
+) {
     for l in 0..W {
-        if diverged(q[l], v[l]) {
+        if diverged(q[l], v[l], limit[l]) {
             lanes[l].status = status::DIVERGED;
         }
     }
@@ -339,6 +356,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
     let (h, sixth) = step_sizes::<T>(m);
     let mut q: [T; W] = std::array::from_fn(|l| lanes[l].q);
     let mut v: [T; W] = std::array::from_fn(|l| lanes[l].v);
+    let limit: [T; W] = std::array::from_fn(|l| divergence_limit(&params[l]));
 
     let mut k = k_begin;
     let mut ph = k % m;
@@ -354,7 +372,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         k += seg;
         if ph == m {
             ph = 0;
-            flag_diverged(lanes, &q, &v);
+            flag_diverged(lanes, &q, &v, &limit);
         }
     }
 
@@ -421,7 +439,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         if ph == m {
             ph = 0;
             end_cycles(lanes, &q, &mut cyc_sum, &mut cyc_sumsq, &mut cyc_f);
-            flag_diverged(lanes, &q, &v);
+            flag_diverged(lanes, &q, &v, &limit);
         }
     }
     for l in 0..W {

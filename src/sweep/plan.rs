@@ -21,7 +21,10 @@
 use super::spec::{Axis, AxisValue, Continuation, Role, SweepFile};
 use crate::error::{Error, Result};
 use crate::model::layout::LaneParams;
-use crate::model::{read_toml_value, CaseFile, NodeTable, OperatingPoint, PairModel, Schedule};
+use crate::model::{
+    e_fold_cycles, inline_pair, read_toml_value, CaseFile, NodeTable, OperatingPoint, PairModel,
+    Schedule,
+};
 use sha2::{Digest, Sha256};
 use std::ops::Range;
 
@@ -111,6 +114,9 @@ pub struct Plan {
     /// Whether some pair has a `[modification]`: results.csv then carries the loaded-TE
     /// columns `static_te_pp_um`, `static_te_mean_um`.
     pub static_te: bool,
+    /// Warnings about the plan (a transient shorter than the slowest decay needs): printed,
+    /// and recorded in run.json.
+    pub warnings: Vec<String>,
 }
 
 /// Default chunk size rule: about 1/16 of the units, at least 1024 and at most 65 536.
@@ -167,34 +173,6 @@ fn set_path(doc: &mut toml::Value, path: &str, value: toml::Value) -> Result<()>
     Ok(())
 }
 
-/// Writes the pair file named by `doc.pair` inline (so `pair.*` keys can be overridden).
-fn inline_pair(doc: &mut toml::Value, base_dir: &std::path::Path) -> Result<()> {
-    let t = doc.as_table_mut().expect("case document is a table");
-    let Some(toml::Value::String(rel)) = t.get("pair").cloned() else {
-        return Ok(());
-    };
-    let path = base_dir.join(&rel);
-    let pf = read_toml_value(&path)?;
-    let pt = pf
-        .as_table()
-        .and_then(|x| x.get("pair"))
-        .filter(|p| p.is_table())
-        .ok_or_else(|| {
-            Error::input(
-                "pair",
-                &rel,
-                "the pair file must contain an inline [pair] table",
-            )
-        })?;
-    t.insert("pair".into(), pt.clone());
-    if !t.contains_key("material") {
-        if let Some(m) = pf.as_table().and_then(|x| x.get("material")) {
-            t.insert("material".into(), m.clone());
-        }
-    }
-    Ok(())
-}
-
 /// Copies the referenced pair file's `[modification]` into the case document when the document
 /// has none, so a swept relief key changes one entry of the pair's profile, not all of it.
 fn inherit_modification(doc: &mut toml::Value, base_dir: &std::path::Path) -> Result<()> {
@@ -235,11 +213,6 @@ impl Plan {
             .checked_mul(combos_n)
             .filter(|p| *p <= 1usize << 40)
             .ok_or_else(|| Error::input("sweep", "(grid)", "the grid has more than 2^40 points"))?;
-        let base_dir = file
-            .path
-            .parent()
-            .map(|p| p.to_path_buf())
-            .unwrap_or_default();
 
         // Relief axes change only the gaps: the pair model (stiffness, mass) and the
         // stiffness columns of its node table are computed once per distinct rest of the
@@ -250,6 +223,11 @@ impl Plan {
         let pair_cache: std::cell::RefCell<std::collections::HashMap<String, (PairModel, usize)>> =
             Default::default();
 
+        let base_dir = file
+            .path
+            .parent()
+            .map(|p| p.to_path_buf())
+            .unwrap_or_default();
         // The case document of a structural combination (lane axes at their first values).
         let doc_for = |index: &[usize]| -> Result<toml::Value> {
             let mut doc = file.case_doc.clone();
@@ -258,14 +236,15 @@ impl Plan {
                     set_path(&mut doc, "pair", a.values[i].to_toml(a.kind))?;
                 }
             }
+            // The pair file's [modification] first: inlining replaces the file reference.
+            if modification_axes {
+                inherit_modification(&mut doc, &base_dir)?;
+            }
             if axes[..structural]
                 .iter()
                 .any(|a| a.path.starts_with("pair."))
             {
-                inline_pair(&mut doc, &base_dir)?;
-            }
-            if modification_axes {
-                inherit_modification(&mut doc, &base_dir)?;
+                inline_pair(&mut doc, &file.path)?;
             }
             for (a, &i) in axes[..structural].iter().zip(index) {
                 if a.role != Role::PairFile {
@@ -413,16 +392,47 @@ impl Plan {
                 p.validate().map_err(|e| rebad(&a.written, e))?;
             }
         }
-        // 4. The schedule: one M for the whole run, from its smallest speed ratio.
+        // 4. The schedule: one M for the whole run, from its smallest speed ratio; one
+        //    transient, from its slowest free decay (the largest Ω/ξ: the fastest speed with
+        //    the smallest damping ratio of each pair).
         let mut min_ratio = f64::INFINITY;
+        let mut slowest = 0.0f64;
+        let mut undamped = false;
+        let damping = axes[structural..]
+            .iter()
+            .find(|a| a.role == Role::Lane(crate::sweep::keys::LaneField::Damping));
         for c in &combos {
             let mut p = c.base;
             if let Some(si) = speed_axis {
                 apply_lane(&mut p, &axes[si], &axes[si].values[0]);
             }
             min_ratio = min_ratio.min(p.speed_ratio(&c.pair));
+            if let Some(si) = speed_axis {
+                apply_lane(
+                    &mut p,
+                    &axes[si],
+                    &axes[si].values[axes[si].values.len() - 1],
+                );
+            }
+            let max_ratio = p.speed_ratio(&c.pair);
+            let min_xi = damping.map_or(p.damping_ratio, |a| {
+                a.values
+                    .iter()
+                    .map(|v| v.num())
+                    .fold(f64::INFINITY, f64::min)
+            });
+            let e = e_fold_cycles(max_ratio, min_xi);
+            if e.is_finite() {
+                slowest = slowest.max(e);
+            } else {
+                undamped = true;
+            }
         }
-        let schedule = Schedule::resolve(&file.case_doc_integration()?, min_ratio)?;
+        let schedule = Schedule::resolve(&file.case_doc_integration()?, min_ratio, slowest)?;
+        let mut warnings: Vec<String> = schedule.transient_warning(slowest).into_iter().collect();
+        if undamped {
+            warnings.extend(schedule.transient_warning(f64::INFINITY));
+        }
         // 5. Node tables, one per distinct pair (found by hash: a relief grid has thousands).
         let mut tables: Vec<NodeTable> = Vec::new();
         let mut by_hash: std::collections::HashMap<u64, Vec<u32>> = Default::default();
@@ -472,6 +482,7 @@ impl Plan {
             speeds,
             plan_sha256: String::new(),
             static_te: modification_axes || combos_have_modification,
+            warnings,
         };
         plan.chunk_lanes = plan
             .file

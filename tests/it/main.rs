@@ -10,6 +10,7 @@ mod convergence;
 mod dynamics;
 mod geometry;
 mod gpu;
+mod hardening2;
 mod helical;
 mod maps;
 mod microgeometry;
