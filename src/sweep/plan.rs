@@ -196,15 +196,7 @@ impl Plan {
     /// Resolves a parsed sweep file: checks every value, resolves every distinct pair, the
     /// schedule and the node tables. Nothing is written.
     pub fn new(file: SweepFile) -> Result<Self> {
-        let mut axes = file.axes.clone();
-        let rank = |a: &Axis| match a.role {
-            Role::PairFile => 0,
-            Role::Structural => 1,
-            Role::Lane(_) => 2,
-            Role::Speed(_) => 3,
-        };
-        axes.sort_by_key(rank); // stable: file order within a group
-        let structural = axes.iter().filter(|a| rank(a) < 2).count();
+        let (axes, structural) = grid_order(&file.axes);
         let speed_axis = axes.iter().position(|a| matches!(a.role, Role::Speed(_)));
         let speeds = speed_axis.map_or(1, |i| axes[i].values.len());
         let lane_points: usize = axes[structural..].iter().map(|a| a.values.len()).product();
@@ -213,261 +205,19 @@ impl Plan {
             .checked_mul(combos_n)
             .filter(|p| *p <= 1usize << 40)
             .ok_or_else(|| Error::input("sweep", "(grid)", "the grid has more than 2^40 points"))?;
-
-        // Relief axes change only the gaps: the pair model (stiffness, mass) and the
-        // stiffness columns of its node table are computed once per distinct rest of the
-        // document and shared by every profile.
-        let modification_axes = axes[..structural]
-            .iter()
-            .any(|a| a.path.starts_with("modification."));
-        let pair_cache: std::cell::RefCell<std::collections::HashMap<String, (PairModel, usize)>> =
-            Default::default();
-
-        let base_dir = file
-            .path
-            .parent()
-            .map(|p| p.to_path_buf())
-            .unwrap_or_default();
-        // The case document of a structural combination (lane axes at their first values).
-        let doc_for = |index: &[usize]| -> Result<toml::Value> {
-            let mut doc = file.case_doc.clone();
-            for (a, &i) in axes[..structural].iter().zip(index) {
-                if a.role == Role::PairFile {
-                    set_path(&mut doc, "pair", a.values[i].to_toml(a.kind))?;
-                }
-            }
-            // The pair file's [modification] first: inlining replaces the file reference.
-            if modification_axes {
-                inherit_modification(&mut doc, &base_dir)?;
-            }
-            if axes[..structural]
-                .iter()
-                .any(|a| a.path.starts_with("pair."))
-            {
-                inline_pair(&mut doc, &file.path)?;
-            }
-            for (a, &i) in axes[..structural].iter().zip(index) {
-                if a.role != Role::PairFile {
-                    set_path(&mut doc, a.path, a.values[i].to_toml(a.kind))?;
-                }
-            }
-            // Lane axes (speed included) are not written into the document: they are applied
-            // to the operating point numerically (`apply_lane`), the speed's keys removed so
-            // the swept speed replaces the file's, whatever its unit.
-            if speed_axis.is_some() {
-                if let Some(op) = doc.get_mut("operating").and_then(|o| o.as_table_mut()) {
-                    for k in SPEED_KEYS {
-                        op.remove(k);
-                    }
-                }
-            }
-            Ok(doc)
-        };
-        let resolve = |index: &[usize]| -> Result<(PairModel, OperatingPoint, String, usize)> {
-            let doc = doc_for(index)?;
-            let text = toml::to_string(&doc).unwrap_or_default();
-            let case = CaseFile::from_value(doc.clone(), &file.path)?;
-            let (pair, stiffness_id) = if modification_axes {
-                let mut rest = doc;
-                if let Some(t) = rest.as_table_mut() {
-                    t.remove("modification");
-                }
-                let key = toml::to_string(&rest).unwrap_or_default();
-                let modification = case.spec.modification.clone();
-                let cached = pair_cache.borrow().get(&key).cloned();
-                match cached {
-                    Some((p, id)) => (p.with_modification(modification.as_ref())?, id),
-                    None => {
-                        let p = PairModel::from_case(&case)?;
-                        let id = pair_cache.borrow().len();
-                        pair_cache.borrow_mut().insert(key, (p.clone(), id));
-                        (p, id)
-                    }
-                }
-            } else {
-                (PairModel::from_case(&case)?, usize::MAX)
-            };
-            // The base point: the file's values with every lane axis at its first value.
-            let speed = speed_axis.map(|si| {
-                let mut p = OperatingPoint::placeholder();
-                apply_lane(&mut p, &axes[si], &axes[si].values[0]);
-                p.speed
-            });
-            let mut base = OperatingPoint::read(&case.spec, pair.geometry.backlash_m * 1e6, speed)?;
-            for a in &axes[structural..] {
-                apply_lane(&mut base, a, &a.values[0]);
-            }
-            base.validate().map_err(|e| match e {
-                // A lane axis's first value breaks a rule: name the sweep key.
-                Error::Input { field, value, rule } => {
-                    match axes.iter().find(|a| a.path == field) {
-                        Some(a) => Error::input(format!("sweep.{}", a.written), value, rule),
-                        None => Error::Input { field, value, rule },
-                    }
-                }
-                other => other,
-            })?;
-            // The document names pair files by path only: hash what they resolved to (the pair,
-            // its material, k_m, m_e, f_n), so a changed pair file is a different plan.
-            let text = format!(
-                "{text}\n{}\n{}\n{:e} {:e} {:e}",
-                toml::to_string(&pair.geometry.spec).unwrap_or_default(),
-                toml::to_string(&pair.material).unwrap_or_default(),
-                pair.mean_stiffness_n_per_m,
-                pair.mass.equivalent_mass_kg,
-                pair.natural_frequency_hz()
-            );
-            Ok((pair, base, text, stiffness_id))
-        };
-
+        let resolver = Resolver::new(&file, &axes, structural, speed_axis);
         // 1. Each structural value on its own, so an error names its key and value.
-        let first = vec![0usize; structural];
-        resolve(&first).map_err(|e| match e {
-            // A lane axis's first value breaks a rule: name the sweep key.
-            Error::Input { field, value, rule } => match axes.iter().find(|a| a.path == field) {
-                Some(a) => Error::input(format!("sweep.{}", a.written), value, rule),
-                None => Error::Input { field, value, rule },
-            },
-            other => other,
-        })?;
-        for (ai, a) in axes[..structural].iter().enumerate() {
-            for vi in 1..a.values.len() {
-                let mut idx = first.clone();
-                idx[ai] = vi;
-                resolve(&idx).map_err(|e| {
-                    let key = format!("{} = {}", a.written, a.values[vi]);
-                    match e {
-                        Error::Input { field, rule, .. } if field == a.path => {
-                            Error::input(format!("sweep.{}", a.written), &a.values[vi], rule)
-                        }
-                        Error::Input { field, value, rule } => Error::input(
-                            format!("sweep.{}", a.written),
-                            &a.values[vi],
-                            format!("{field} = {value}: {rule}"),
-                        ),
-                        Error::Parse { path, message } => Error::Parse {
-                            path,
-                            message: format!("{key}: {message}"),
-                        },
-                        other => other,
-                    }
-                })?;
-            }
-        }
+        resolver.check_each_value()?;
         // 2. Every combination.
-        let mut combos = Vec::with_capacity(combos_n);
-        let mut docs = Vec::with_capacity(combos_n);
-        let mut stiffness_ids = Vec::with_capacity(combos_n);
-        for c in 0..combos_n {
-            let index = decode(c, &axes[..structural]);
-            let (pair, base, text, stiffness_id) = resolve(&index).map_err(|e| {
-                let combo: Vec<String> = axes[..structural]
-                    .iter()
-                    .zip(&index)
-                    .map(|(a, &i)| format!("{} = {}", a.written, a.values[i]))
-                    .collect();
-                match e {
-                    Error::Input { field, value, rule } => Error::input(
-                        format!("sweep ({})", combo.join(", ")),
-                        value,
-                        format!("{field}: {rule}"),
-                    ),
-                    other => other,
-                }
-            })?;
-            combos.push(Combo {
-                index,
-                pair,
-                base,
-                table: 0,
-            });
-            docs.push(text);
-            stiffness_ids.push(stiffness_id);
-        }
+        let (mut combos, docs, stiffness_ids) = resolver.combos(combos_n)?;
         // 3. Lane values against the operating rules.
-        for a in &axes[structural..] {
-            for v in &a.values {
-                let mut p = combos[0].base;
-                apply_lane(&mut p, a, v);
-                p.validate().map_err(|e| rebad(&a.written, e))?;
-            }
-        }
-        // 4. The schedule: one M for the whole run, from its smallest speed ratio; one
-        //    transient, from its slowest free decay (the largest Ω/ξ: the fastest speed with
-        //    the smallest damping ratio of each pair).
-        let mut min_ratio = f64::INFINITY;
-        let mut slowest = 0.0f64;
-        let mut undamped = false;
-        let damping = axes[structural..]
-            .iter()
-            .find(|a| a.role == Role::Lane(crate::sweep::keys::LaneField::Damping));
-        for c in &combos {
-            let mut p = c.base;
-            if let Some(si) = speed_axis {
-                apply_lane(&mut p, &axes[si], &axes[si].values[0]);
-            }
-            min_ratio = min_ratio.min(p.speed_ratio(&c.pair));
-            if let Some(si) = speed_axis {
-                apply_lane(
-                    &mut p,
-                    &axes[si],
-                    &axes[si].values[axes[si].values.len() - 1],
-                );
-            }
-            let max_ratio = p.speed_ratio(&c.pair);
-            let min_xi = damping.map_or(p.damping_ratio, |a| {
-                a.values
-                    .iter()
-                    .map(|v| v.num())
-                    .fold(f64::INFINITY, f64::min)
-            });
-            let e = e_fold_cycles(max_ratio, min_xi);
-            if e.is_finite() {
-                slowest = slowest.max(e);
-            } else {
-                undamped = true;
-            }
-        }
-        let schedule = Schedule::resolve(&file.case_doc_integration()?, min_ratio, slowest)?;
-        let mut warnings: Vec<String> = schedule.transient_warning(slowest).into_iter().collect();
-        if undamped {
-            warnings.extend(schedule.transient_warning(f64::INFINITY));
-        }
-        // 5. Node tables, one per distinct pair (found by hash: a relief grid has thousands).
-        let mut tables: Vec<NodeTable> = Vec::new();
-        let mut by_hash: std::collections::HashMap<u64, Vec<u32>> = Default::default();
-        let mut kappa: std::collections::HashMap<usize, NodeTable> = Default::default();
-        for (c, &sid) in combos.iter_mut().zip(&stiffness_ids) {
-            let t = if sid == usize::MAX {
-                c.pair.node_table(schedule.steps_per_mesh)?
-            } else {
-                if let std::collections::hash_map::Entry::Vacant(v) = kappa.entry(sid) {
-                    v.insert(c.pair.kappa_table(schedule.steps_per_mesh)?);
-                }
-                c.pair
-                    .node_table_with(schedule.steps_per_mesh, kappa.get(&sid))?
-            };
-            let h = {
-                use std::hash::{Hash, Hasher};
-                let mut h = std::collections::hash_map::DefaultHasher::new();
-                for x in &t.data {
-                    x.to_bits().hash(&mut h);
-                }
-                t.slots.hash(&mut h);
-                h.finish()
-            };
-            let same = by_hash.entry(h).or_default();
-            c.table = match same.iter().find(|&&i| tables[i as usize] == t) {
-                Some(&i) => i,
-                None => {
-                    tables.push(t);
-                    let i = (tables.len() - 1) as u32;
-                    same.push(i);
-                    i
-                }
-            };
-        }
+        check_lane_values(&axes[structural..], &combos[0].base)?;
+        // 4. The schedule.
+        let (schedule, warnings) = resolve_schedule(&file, &axes, structural, &combos)?;
+        // 5. Node tables, one per distinct pair.
+        let tables = node_tables(&mut combos, &stiffness_ids, schedule.steps_per_mesh)?;
         let combos_have_modification = combos.iter().any(|c| c.pair.modification.is_some());
+        let static_te = resolver.modification_axes || combos_have_modification;
         let mut plan = Plan {
             continuation: file.continuation,
             chunk_lanes: 0,
@@ -481,36 +231,14 @@ impl Plan {
             lane_points,
             speeds,
             plan_sha256: String::new(),
-            static_te: modification_axes || combos_have_modification,
+            static_te,
             warnings,
         };
         plan.chunk_lanes = plan
             .file
             .chunk_lanes
             .unwrap_or_else(|| default_chunk_lanes(plan.units()));
-        let mut h = Sha256::new();
-        h.update(env!("CARGO_PKG_VERSION").as_bytes());
-        for d in &docs {
-            h.update(d.as_bytes());
-        }
-        h.update(
-            serde_json::to_string(&plan.axes)
-                .unwrap_or_default()
-                .as_bytes(),
-        );
-        h.update(
-            format!(
-                "{:?}|{:?}|{}",
-                plan.schedule, plan.continuation, plan.chunk_lanes
-            )
-            .as_bytes(),
-        );
-        for t in &plan.tables {
-            for x in &t.data {
-                h.update(x.to_le_bytes());
-            }
-        }
-        plan.plan_sha256 = super::spec::hex(&h.finalize());
+        plan.plan_sha256 = plan_hash(&plan, &docs);
         Ok(plan)
     }
 
@@ -619,6 +347,379 @@ impl Plan {
     pub fn speed_axis(&self) -> Option<&Axis> {
         self.axes.iter().find(|a| matches!(a.role, Role::Speed(_)))
     }
+}
+
+/// The axes in grid order — pair files, structural, lane axes, the speed last (stable: file
+/// order within a group) — and the number of structural axes (a prefix).
+fn grid_order(file_axes: &[Axis]) -> (Vec<Axis>, usize) {
+    let mut axes = file_axes.to_vec();
+    let rank = |a: &Axis| match a.role {
+        Role::PairFile => 0,
+        Role::Structural => 1,
+        Role::Lane(_) => 2,
+        Role::Speed(_) => 3,
+    };
+    axes.sort_by_key(rank);
+    let structural = axes.iter().filter(|a| rank(a) < 2).count();
+    (axes, structural)
+}
+
+/// One structural combination, resolved.
+struct Resolved {
+    pair: PairModel,
+    base: OperatingPoint,
+    /// What determines the combination's results (hashed into the plan).
+    text: String,
+    /// The shared pair model of relief axes (`usize::MAX`: none).
+    stiffness_id: usize,
+}
+
+/// Resolves structural combinations through the case document.
+struct Resolver<'a> {
+    file: &'a SweepFile,
+    axes: &'a [Axis],
+    structural: usize,
+    speed_axis: Option<usize>,
+    base_dir: std::path::PathBuf,
+    /// Relief axes change only the gaps: the pair model (stiffness, mass) and the stiffness
+    /// columns of its node table are computed once per distinct rest of the document and
+    /// shared by every profile.
+    modification_axes: bool,
+    pair_cache: std::cell::RefCell<std::collections::HashMap<String, (PairModel, usize)>>,
+}
+
+impl<'a> Resolver<'a> {
+    fn new(
+        file: &'a SweepFile,
+        axes: &'a [Axis],
+        structural: usize,
+        speed_axis: Option<usize>,
+    ) -> Self {
+        Resolver {
+            file,
+            axes,
+            structural,
+            speed_axis,
+            base_dir: file
+                .path
+                .parent()
+                .map(|p| p.to_path_buf())
+                .unwrap_or_default(),
+            modification_axes: axes[..structural]
+                .iter()
+                .any(|a| a.path.starts_with("modification.")),
+            pair_cache: Default::default(),
+        }
+    }
+
+    fn structural_axes(&self) -> &'a [Axis] {
+        &self.axes[..self.structural]
+    }
+
+    /// The case document of a structural combination (lane axes are not in it).
+    fn doc_for(&self, index: &[usize]) -> Result<toml::Value> {
+        let axes = self.structural_axes();
+        let mut doc = self.file.case_doc.clone();
+        for (a, &i) in axes.iter().zip(index) {
+            if a.role == Role::PairFile {
+                set_path(&mut doc, "pair", a.values[i].to_toml(a.kind))?;
+            }
+        }
+        // The pair file's [modification] first: inlining replaces the file reference.
+        if self.modification_axes {
+            inherit_modification(&mut doc, &self.base_dir)?;
+        }
+        if axes.iter().any(|a| a.path.starts_with("pair.")) {
+            inline_pair(&mut doc, &self.file.path)?;
+        }
+        for (a, &i) in axes.iter().zip(index) {
+            if a.role != Role::PairFile {
+                set_path(&mut doc, a.path, a.values[i].to_toml(a.kind))?;
+            }
+        }
+        // Lane axes (speed included) are not written into the document: they are applied
+        // to the operating point numerically (`apply_lane`), the speed's keys removed so
+        // the swept speed replaces the file's, whatever its unit.
+        if self.speed_axis.is_some() {
+            if let Some(op) = doc.get_mut("operating").and_then(|o| o.as_table_mut()) {
+                for k in SPEED_KEYS {
+                    op.remove(k);
+                }
+            }
+        }
+        Ok(doc)
+    }
+
+    /// The pair model of a case document (shared between relief profiles).
+    fn pair_model(&self, doc: toml::Value, case: &CaseFile) -> Result<(PairModel, usize)> {
+        if !self.modification_axes {
+            return Ok((PairModel::from_case(case)?, usize::MAX));
+        }
+        let mut rest = doc;
+        if let Some(t) = rest.as_table_mut() {
+            t.remove("modification");
+        }
+        let key = toml::to_string(&rest).unwrap_or_default();
+        let modification = case.spec.modification.clone();
+        let cached = self.pair_cache.borrow().get(&key).cloned();
+        Ok(match cached {
+            Some((p, id)) => (p.with_modification(modification.as_ref())?, id),
+            None => {
+                let p = PairModel::from_case(case)?;
+                let id = self.pair_cache.borrow().len();
+                self.pair_cache.borrow_mut().insert(key, (p.clone(), id));
+                (p, id)
+            }
+        })
+    }
+
+    /// Names the sweep key of an input error raised for one of the axes' paths.
+    fn name_the_key(&self, e: Error) -> Error {
+        match e {
+            Error::Input { field, value, rule } => match self.axes.iter().find(|a| a.path == field)
+            {
+                Some(a) => Error::input(format!("sweep.{}", a.written), value, rule),
+                None => Error::Input { field, value, rule },
+            },
+            other => other,
+        }
+    }
+
+    fn resolve(&self, index: &[usize]) -> Result<Resolved> {
+        let doc = self.doc_for(index)?;
+        let text = toml::to_string(&doc).unwrap_or_default();
+        let case = CaseFile::from_value(doc.clone(), &self.file.path)?;
+        let (pair, stiffness_id) = self.pair_model(doc, &case)?;
+        // The base point: the file's values with every lane axis at its first value.
+        let axes = self.axes;
+        let speed = self.speed_axis.map(|si| {
+            let mut p = OperatingPoint::placeholder();
+            apply_lane(&mut p, &axes[si], &axes[si].values[0]);
+            p.speed
+        });
+        let mut base = OperatingPoint::read(&case.spec, pair.geometry.backlash_m * 1e6, speed)?;
+        for a in &axes[self.structural..] {
+            apply_lane(&mut base, a, &a.values[0]);
+        }
+        // A lane axis's first value breaks a rule: name the sweep key.
+        base.validate().map_err(|e| self.name_the_key(e))?;
+        // The document names pair files by path only: hash what they resolved to (the pair,
+        // its material, k_m, m_e, f_n), so a changed pair file is a different plan.
+        let text = format!(
+            "{text}\n{}\n{}\n{:e} {:e} {:e}",
+            toml::to_string(&pair.geometry.spec).unwrap_or_default(),
+            toml::to_string(&pair.material).unwrap_or_default(),
+            pair.mean_stiffness_n_per_m,
+            pair.mass.equivalent_mass_kg,
+            pair.natural_frequency_hz()
+        );
+        Ok(Resolved {
+            pair,
+            base,
+            text,
+            stiffness_id,
+        })
+    }
+
+    /// Resolves each structural value on its own (the others at their first values), so an
+    /// error names its key and value.
+    fn check_each_value(&self) -> Result<()> {
+        let first = vec![0usize; self.structural];
+        self.resolve(&first).map_err(|e| self.name_the_key(e))?;
+        for (ai, a) in self.structural_axes().iter().enumerate() {
+            for vi in 1..a.values.len() {
+                let mut idx = first.clone();
+                idx[ai] = vi;
+                self.resolve(&idx).map_err(|e| {
+                    let key = format!("{} = {}", a.written, a.values[vi]);
+                    match e {
+                        Error::Input { field, rule, .. } if field == a.path => {
+                            Error::input(format!("sweep.{}", a.written), &a.values[vi], rule)
+                        }
+                        Error::Input { field, value, rule } => Error::input(
+                            format!("sweep.{}", a.written),
+                            &a.values[vi],
+                            format!("{field} = {value}: {rule}"),
+                        ),
+                        Error::Parse { path, message } => Error::Parse {
+                            path,
+                            message: format!("{key}: {message}"),
+                        },
+                        other => other,
+                    }
+                })?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every combination in grid order, with its hashed text and shared-pair id.
+    fn combos(&self, combos_n: usize) -> Result<(Vec<Combo>, Vec<String>, Vec<usize>)> {
+        let axes = self.structural_axes();
+        let mut combos = Vec::with_capacity(combos_n);
+        let mut docs = Vec::with_capacity(combos_n);
+        let mut stiffness_ids = Vec::with_capacity(combos_n);
+        for c in 0..combos_n {
+            let index = decode(c, axes);
+            let r = self.resolve(&index).map_err(|e| {
+                let combo: Vec<String> = axes
+                    .iter()
+                    .zip(&index)
+                    .map(|(a, &i)| format!("{} = {}", a.written, a.values[i]))
+                    .collect();
+                match e {
+                    Error::Input { field, value, rule } => Error::input(
+                        format!("sweep ({})", combo.join(", ")),
+                        value,
+                        format!("{field}: {rule}"),
+                    ),
+                    other => other,
+                }
+            })?;
+            combos.push(Combo {
+                index,
+                pair: r.pair,
+                base: r.base,
+                table: 0,
+            });
+            docs.push(r.text);
+            stiffness_ids.push(r.stiffness_id);
+        }
+        Ok((combos, docs, stiffness_ids))
+    }
+}
+
+/// Checks every lane axis value against the operating rules (on `base`).
+fn check_lane_values(lane_axes: &[Axis], base: &OperatingPoint) -> Result<()> {
+    for a in lane_axes {
+        for v in &a.values {
+            let mut p = *base;
+            apply_lane(&mut p, a, v);
+            p.validate().map_err(|e| rebad(&a.written, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// The schedule of a run and its warnings: one M for the whole run, from its smallest speed
+/// ratio; one transient, from its slowest free decay (the largest Ω/ξ: the fastest speed with
+/// the smallest damping ratio of each pair).
+fn resolve_schedule(
+    file: &SweepFile,
+    axes: &[Axis],
+    structural: usize,
+    combos: &[Combo],
+) -> Result<(Schedule, Vec<String>)> {
+    let speed_axis = axes.iter().position(|a| matches!(a.role, Role::Speed(_)));
+    let mut min_ratio = f64::INFINITY;
+    let mut slowest = 0.0f64;
+    let mut undamped = false;
+    let damping = axes[structural..]
+        .iter()
+        .find(|a| a.role == Role::Lane(crate::sweep::keys::LaneField::Damping));
+    for c in combos {
+        let mut p = c.base;
+        if let Some(si) = speed_axis {
+            apply_lane(&mut p, &axes[si], &axes[si].values[0]);
+        }
+        min_ratio = min_ratio.min(p.speed_ratio(&c.pair));
+        if let Some(si) = speed_axis {
+            apply_lane(
+                &mut p,
+                &axes[si],
+                &axes[si].values[axes[si].values.len() - 1],
+            );
+        }
+        let max_ratio = p.speed_ratio(&c.pair);
+        let min_xi = damping.map_or(p.damping_ratio, |a| {
+            a.values
+                .iter()
+                .map(|v| v.num())
+                .fold(f64::INFINITY, f64::min)
+        });
+        let e = e_fold_cycles(max_ratio, min_xi);
+        if e.is_finite() {
+            slowest = slowest.max(e);
+        } else {
+            undamped = true;
+        }
+    }
+    let schedule = Schedule::resolve(&file.case_doc_integration()?, min_ratio, slowest)?;
+    let mut warnings: Vec<String> = schedule.transient_warning(slowest).into_iter().collect();
+    if undamped {
+        warnings.extend(schedule.transient_warning(f64::INFINITY));
+    }
+    Ok((schedule, warnings))
+}
+
+/// The node tables of the combinations, one per distinct pair (found by hash: a relief grid
+/// has thousands); sets each combination's table index.
+fn node_tables(
+    combos: &mut [Combo],
+    stiffness_ids: &[usize],
+    steps_per_mesh: u32,
+) -> Result<Vec<NodeTable>> {
+    let mut tables: Vec<NodeTable> = Vec::new();
+    let mut by_hash: std::collections::HashMap<u64, Vec<u32>> = Default::default();
+    let mut kappa: std::collections::HashMap<usize, NodeTable> = Default::default();
+    for (c, &sid) in combos.iter_mut().zip(stiffness_ids) {
+        let t = if sid == usize::MAX {
+            c.pair.node_table(steps_per_mesh)?
+        } else {
+            if let std::collections::hash_map::Entry::Vacant(v) = kappa.entry(sid) {
+                v.insert(c.pair.kappa_table(steps_per_mesh)?);
+            }
+            c.pair.node_table_with(steps_per_mesh, kappa.get(&sid))?
+        };
+        let h = {
+            use std::hash::{Hash, Hasher};
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            for x in &t.data {
+                x.to_bits().hash(&mut h);
+            }
+            t.slots.hash(&mut h);
+            h.finish()
+        };
+        let same = by_hash.entry(h).or_default();
+        c.table = match same.iter().find(|&&i| tables[i as usize] == t) {
+            Some(&i) => i,
+            None => {
+                tables.push(t);
+                let i = (tables.len() - 1) as u32;
+                same.push(i);
+                i
+            }
+        };
+    }
+    Ok(tables)
+}
+
+/// SHA-256 of everything that determines the results: version, resolved documents, axes,
+/// schedule, continuation, chunking, node tables.
+fn plan_hash(plan: &Plan, docs: &[String]) -> String {
+    let mut h = Sha256::new();
+    h.update(env!("CARGO_PKG_VERSION").as_bytes());
+    for d in docs {
+        h.update(d.as_bytes());
+    }
+    h.update(
+        serde_json::to_string(&plan.axes)
+            .unwrap_or_default()
+            .as_bytes(),
+    );
+    h.update(
+        format!(
+            "{:?}|{:?}|{}",
+            plan.schedule, plan.continuation, plan.chunk_lanes
+        )
+        .as_bytes(),
+    );
+    for t in &plan.tables {
+        for x in &t.data {
+            h.update(x.to_le_bytes());
+        }
+    }
+    super::spec::hex(&h.finalize())
 }
 
 impl SweepFile {

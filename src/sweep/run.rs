@@ -182,103 +182,15 @@ pub fn run_sweep(
                 occupied(dir, old, &manifest),
             ));
         }
-        Some(old) => {
+        Some(old)
             if old.plan_sha256 == manifest.plan_sha256
                 && old.shard == manifest.shard
                 && old.complete
-                && dir.join("results.csv").exists()
-            {
-                // Nothing left to do: the run finished (chunk files are gone once results.csv is complete).
-                let results = dir.join("results.csv");
-                let (rows, diverged) = count_rows(&results)?;
-                if rows != old.rows {
-                    return Err(Error::Other(format!(
-                        "{}: {rows} rows, but the finished run wrote {}: the file was changed; \
-                         rerun it with --force (or into a new directory)",
-                        results.display(),
-                        old.rows
-                    )));
-                }
-                // run.json is checked against this plan and file; where it is not this run's
-                // (unreadable, another plan, rows, or an edited file, e.g. new [[output.map]]
-                // tables), the maps are redrawn from results.csv and run.json is rewritten.
-                let why = stale_run_json(dir, plan, rows, diverged);
-                let mut maps = vec![];
-                if let Some(why) = &why {
-                    eprintln!(
-                        "note: run.json {why}: rewriting it{}",
-                        if n == 1 && !plan.file.maps.is_empty() {
-                            " and redrawing the maps"
-                        } else {
-                            ""
-                        }
-                    );
-                    let tm = Instant::now();
-                    if n == 1 {
-                        maps = output::draw_maps(
-                            &results,
-                            &plan.file.maps,
-                            &dir.join("maps"),
-                            &output::resonance(plan),
-                        )?;
-                    }
-                    let engines = engines_used(&old.done);
-                    let total_s = t0.elapsed().as_secs_f64() + plan_s;
-                    write_run_json(
-                        dir,
-                        plan,
-                        opts,
-                        RunJsonParts {
-                            engines,
-                            shard: [k, n],
-                            rows,
-                            diverged,
-                            lane_steps: 0,
-                            chunks: old.chunks.len(),
-                            chunks_reused: old.chunks.len(),
-                            rejected: &[],
-                            timings_s: Timings {
-                                plan: plan_s,
-                                integrate: 0.0,
-                                write: 0.0,
-                                maps: tm.elapsed().as_secs_f64(),
-                                total: total_s,
-                            },
-                            integrate_s: 0.0,
-                            note: Some(format!(
-                                "rewritten by a --resume of the complete run (run.json {why}); the results were computed earlier: timings and lane_steps are this process's"
-                            )),
-                        },
-                    )?;
-                }
-                return Ok(RunSummary {
-                    diverged,
-                    results,
-                    rows: old.rows,
-                    chunks_run: 0,
-                    chunks_reused: old.chunks.len(),
-                    rejected: vec![],
-                    lane_steps: 0,
-                    integrate_s: 0.0,
-                    total_s: t0.elapsed().as_secs_f64() + plan_s,
-                    maps,
-                });
-            }
-            if old.plan_sha256 != manifest.plan_sha256 || old.shard != manifest.shard {
-                return Err(Error::input(
-                    "--resume",
-                    dir.display(),
-                    format!(
-                        "holds a different sweep (plan {} shard {}/{}; this file gives plan {} shard {k}/{n}): the file, --set values, pair files or gearsweep version changed. To finish the run it holds: `{}`; to replace it: the same command without --resume, with --force",
-                        &old.plan_sha256[..12.min(old.plan_sha256.len())],
-                        old.shard[0],
-                        old.shard[1],
-                        &manifest.plan_sha256[..12],
-                        resume_command(dir, old)
-                    ),
-                ));
-            }
+                && dir.join("results.csv").exists() =>
+        {
+            return finished_run(plan, opts, old, t0, plan_s);
         }
+        Some(old) => refuse_another_plan(dir, old, &manifest)?,
         None => {
             // No manifest: chunk files left here (say, a deleted manifest) belong to no known
             // plan and must not be reused as this run's results.
@@ -294,10 +206,167 @@ pub fn run_sweep(
     // Which chunks are already on disk, and whether each is the one the manifest recorded
     // (units, rows and SHA-256): anything else is recomputed, and said so.
     let recorded: &[ChunkRecord] = old.as_ref().map_or(&[], |m| m.done.as_slice());
+    let (done, rejected, todo) =
+        verify_chunks(plan, &chunks, &names, &chunk_dir, &header, recorded)?;
+    let reused = done.len();
+    let mut manifest = Manifest { done, ..manifest };
+    output::write_manifest(dir, &manifest)?;
+    let ti = Instant::now();
+    let (lane_steps, chunks_run) = integrate_chunks(
+        plan,
+        engine,
+        opts,
+        &todo,
+        &chunk_dir,
+        &header,
+        &mut manifest,
+    )?;
+    let integrate_s = ti.elapsed().as_secs_f64();
+    finish_run(
+        plan,
+        opts,
+        manifest,
+        Finished {
+            names: &names,
+            chunks: chunks.len(),
+            reused,
+            rejected,
+            lane_steps,
+            chunks_run,
+            integrate_s,
+            t0,
+            plan_s,
+        },
+    )
+}
+
+/// A complete run resumed: nothing left to integrate (the chunk files are gone once
+/// results.csv is complete). results.csv is checked, and run.json too: where it is not this
+/// run's (unreadable, another plan, rows, or an edited file, e.g. new `[[output.map]]`
+/// tables), the maps are redrawn from results.csv and run.json is rewritten.
+fn finished_run(
+    plan: &Plan,
+    opts: &RunOptions,
+    old: &Manifest,
+    t0: Instant,
+    plan_s: f64,
+) -> Result<RunSummary> {
+    let dir = &opts.out;
+    let (k, n) = opts.shard;
+    let results = dir.join("results.csv");
+    let (rows, diverged) = count_rows(&results)?;
+    if rows != old.rows {
+        return Err(Error::Other(format!(
+            "{}: {rows} rows, but the finished run wrote {}: the file was changed; \
+             rerun it with --force (or into a new directory)",
+            results.display(),
+            old.rows
+        )));
+    }
+    // run.json is checked against this plan and file; where it is not this run's
+    // (unreadable, another plan, rows, or an edited file, e.g. new [[output.map]]
+    // tables), the maps are redrawn from results.csv and run.json is rewritten.
+    let why = stale_run_json(dir, plan, rows, diverged);
+    let mut maps = vec![];
+    if let Some(why) = &why {
+        eprintln!(
+            "note: run.json {why}: rewriting it{}",
+            if n == 1 && !plan.file.maps.is_empty() {
+                " and redrawing the maps"
+            } else {
+                ""
+            }
+        );
+        let tm = Instant::now();
+        if n == 1 {
+            maps = output::draw_maps(
+                &results,
+                &plan.file.maps,
+                &dir.join("maps"),
+                &output::resonance(plan),
+            )?;
+        }
+        let engines = engines_used(&old.done);
+        let total_s = t0.elapsed().as_secs_f64() + plan_s;
+        write_run_json(
+            dir,
+            plan,
+            opts,
+            RunJsonParts {
+                engines,
+                shard: [k, n],
+                rows,
+                diverged,
+                lane_steps: 0,
+                chunks: old.chunks.len(),
+                chunks_reused: old.chunks.len(),
+                rejected: &[],
+                timings_s: Timings {
+                    plan: plan_s,
+                    integrate: 0.0,
+                    write: 0.0,
+                    maps: tm.elapsed().as_secs_f64(),
+                    total: total_s,
+                },
+                integrate_s: 0.0,
+                note: Some(format!(
+                    "rewritten by a --resume of the complete run (run.json {why}); the results were computed earlier: timings and lane_steps are this process's"
+                )),
+            },
+        )?;
+    }
+    Ok(RunSummary {
+        diverged,
+        results,
+        rows: old.rows,
+        chunks_run: 0,
+        chunks_reused: old.chunks.len(),
+        rejected: vec![],
+        lane_steps: 0,
+        integrate_s: 0.0,
+        total_s: t0.elapsed().as_secs_f64() + plan_s,
+        maps,
+    })
+}
+
+/// Refuses to resume a directory that holds another plan or shard, with the command that
+/// finishes the run it holds.
+fn refuse_another_plan(dir: &Path, old: &Manifest, manifest: &Manifest) -> Result<()> {
+    let [k, n] = manifest.shard;
+    if old.plan_sha256 != manifest.plan_sha256 || old.shard != manifest.shard {
+        return Err(Error::input(
+            "--resume",
+            dir.display(),
+            format!(
+                "holds a different sweep (plan {} shard {}/{}; this file gives plan {} shard {k}/{n}): the file, --set values, pair files or gearsweep version changed. To finish the run it holds: `{}`; to replace it: the same command without --resume, with --force",
+                &old.plan_sha256[..12.min(old.plan_sha256.len())],
+                old.shard[0],
+                old.shard[1],
+                &manifest.plan_sha256[..12],
+                resume_command(dir, old)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Chunks done (their records), rejected (messages) and to do.
+type ChunkCheck = (Vec<ChunkRecord>, Vec<String>, Vec<std::ops::Range<usize>>);
+
+/// Which chunks are done (on disk and as the manifest recorded them: units, rows, SHA-256),
+/// which were rejected (reported, deleted) and which are to do.
+fn verify_chunks(
+    plan: &Plan,
+    chunks: &[std::ops::Range<usize>],
+    names: &[String],
+    chunk_dir: &Path,
+    header: &[String],
+    recorded: &[ChunkRecord],
+) -> Result<ChunkCheck> {
     let mut done: Vec<ChunkRecord> = Vec::new();
     let mut rejected: Vec<String> = Vec::new();
     let mut todo = Vec::new();
-    for (c, name) in chunks.iter().zip(&names) {
+    for (c, name) in chunks.iter().zip(names) {
         let path = chunk_dir.join(name);
         let expect = c.len() * plan.rows_per_unit();
         let bytes = match std::fs::read(&path) {
@@ -321,7 +390,7 @@ pub fn run_sweep(
                 &sha[..12],
                 &r.sha256[..12.min(r.sha256.len())]
             )),
-            Some(r) => match chunk_rows(&path, &header) {
+            Some(r) => match chunk_rows(&path, header) {
                 Ok(Some(rows)) if rows == expect => {
                     done.push(r.clone());
                     None
@@ -338,12 +407,22 @@ pub fn run_sweep(
             todo.push(c.clone());
         }
     }
-    let reused = done.len();
-    let mut manifest = Manifest {
-        done: done.clone(),
-        ..manifest
-    };
-    output::write_manifest(dir, &manifest)?;
+    Ok((done, rejected, todo))
+}
+
+/// Integrates the chunks to do, writing each chunk file atomically and recording it in the
+/// manifest; returns the lane-steps and chunks run. Stops (resumable) on cancellation or
+/// `stop_after_chunks`.
+fn integrate_chunks(
+    plan: &Plan,
+    engine: &mut dyn Engine,
+    opts: &RunOptions,
+    todo: &[std::ops::Range<usize>],
+    chunk_dir: &Path,
+    header: &[String],
+    manifest: &mut Manifest,
+) -> Result<(u64, usize)> {
+    let dir = &opts.out;
     let todo_work: u64 = todo
         .iter()
         .flat_map(|c| c.clone())
@@ -358,9 +437,8 @@ pub fn run_sweep(
     let mut tables = plan.tables.clone();
     let mut lane_steps = 0u64;
     let mut chunks_run = 0usize;
-    let ti = Instant::now();
     let engine_name = engine.describe();
-    for c in &todo {
+    for c in todo {
         if opts
             .cancel
             .is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst))
@@ -376,7 +454,7 @@ pub fn run_sweep(
             }
         };
         let name = chunk_name(c);
-        let bytes = csv_bytes(&header, &rows)?;
+        let bytes = csv_bytes(header, &rows)?;
         crate::io::write_atomic(&chunk_dir.join(&name), &bytes)?;
         // Recorded after the file is in place: a kill in between leaves a chunk without a
         // record, which the next resume recomputes.
@@ -387,7 +465,7 @@ pub fn run_sweep(
             ..ChunkRecord::expected(plan, c, &name)
         });
         manifest.done.sort_by_key(|r| r.units[0]);
-        output::write_manifest(dir, &manifest)?;
+        output::write_manifest(dir, manifest)?;
         lane_steps += c.clone().map(|u| plan.unit_work(u)).sum::<u64>();
         chunks_run += 1;
         if opts.stop_after_chunks.is_some_and(|a| chunks_run >= a) && chunks_run < todo.len() {
@@ -398,9 +476,45 @@ pub fn run_sweep(
             return Err(Error::Cancelled);
         }
     }
-    let integrate_s = ti.elapsed().as_secs_f64();
     bar.finish_and_clear();
+    Ok((lane_steps, chunks_run))
+}
 
+/// What [`finish_run`] reports besides the plan and the manifest.
+struct Finished<'a> {
+    names: &'a [String],
+    chunks: usize,
+    reused: usize,
+    rejected: Vec<String>,
+    lane_steps: u64,
+    chunks_run: usize,
+    integrate_s: f64,
+    t0: Instant,
+    plan_s: f64,
+}
+
+/// Assembles results.csv from the chunks, draws the maps (one machine; shards leave them to
+/// the merge), writes run.json and the complete manifest, and drops the chunk files.
+fn finish_run(
+    plan: &Plan,
+    opts: &RunOptions,
+    manifest: Manifest,
+    f: Finished,
+) -> Result<RunSummary> {
+    let dir = &opts.out;
+    let (k, n) = opts.shard;
+    let chunk_dir = dir.join(CHUNK_DIR);
+    let Finished {
+        names,
+        chunks,
+        reused,
+        rejected,
+        lane_steps,
+        chunks_run,
+        integrate_s,
+        t0,
+        plan_s,
+    } = f;
     let tw = Instant::now();
     let results = dir.join("results.csv");
     let paths: Vec<PathBuf> = names.iter().map(|n| chunk_dir.join(n)).collect();
@@ -436,7 +550,7 @@ pub fn run_sweep(
             rows,
             diverged,
             lane_steps,
-            chunks: chunks.len(),
+            chunks,
             chunks_reused: reused,
             rejected: &rejected,
             timings_s: Timings {
