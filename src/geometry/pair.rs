@@ -178,70 +178,10 @@ impl PairGeometry {
 
     /// Builds and validates the geometry with explicit options.
     pub fn with_options(spec: &PairSpec, opts: GeometryOptions) -> Result<Self> {
-        // ---- input sizes ----
-        for (i, z) in spec.teeth.iter().enumerate() {
-            if *z < 5 {
-                return Err(Error::input(
-                    format!("pair.teeth[{i}]"),
-                    z,
-                    "a spur gear needs at least 5 teeth",
-                ));
-            }
-        }
-        require_positive("pair.module_mm", spec.module_mm)?;
-        require_positive("pair.face_width_mm", spec.face_width_mm)?;
-        require_positive("pair.addendum_coeff", spec.addendum_coeff)?;
-        require_positive("pair.dedendum_coeff", spec.dedendum_coeff)?;
-        for (i, x) in spec.profile_shift.iter().enumerate() {
-            check_finite(&format!("pair.profile_shift[{i}]"), *x)?;
-        }
-        if !(spec.pressure_angle_deg > 0.0 && spec.pressure_angle_deg < 45.0) {
-            return Err(Error::input(
-                "pair.pressure_angle_deg",
-                spec.pressure_angle_deg,
-                "must lie strictly between 0 and 45 degrees",
-            ));
-        }
+        check_inputs(spec)?;
         let alpha = spec.pressure_angle_deg.to_radians();
         let (sa, ca, ta) = (alpha.sin(), alpha.cos(), alpha.tan());
-        let rho_max = (PI / 4.0 - spec.dedendum_coeff * ta) * ca / (1.0 - sa);
-        if rho_max <= 0.0 {
-            // The rack tooth comes to a point above its dedendum line: no tip radius fits, and
-            // the pressure angle (with the dedendum) is what breaks the rule.
-            let alpha_max = (PI / 4.0 / spec.dedendum_coeff).atan().to_degrees();
-            return Err(Error::input(
-                "pair.pressure_angle_deg",
-                spec.pressure_angle_deg,
-                format!(
-                    "the basic rack tooth must keep a width at the dedendum depth (h_fP* tan α < π/4): with dedendum_coeff = {} the pressure angle must be below {alpha_max:.2}°",
-                    spec.dedendum_coeff
-                ),
-            ));
-        }
-        if !(spec.tool_tip_radius_coeff >= 0.0 && spec.tool_tip_radius_coeff <= rho_max) {
-            return Err(Error::input(
-                "pair.tool_tip_radius_coeff",
-                spec.tool_tip_radius_coeff,
-                format!(
-                    "the tool tip radius must fit the generating rack tooth: 0 <= rho_fP* <= {rho_max:.4} \
-                     (for this dedendum and pressure angle)"
-                ),
-            ));
-        }
-        if let Some(c) = spec.center_distance_mm {
-            require_positive("pair.center_distance_mm", c)?;
-        }
         let beta_deg = spec.helix_angle_deg;
-        if !(0.0..=MAX_HELIX_ANGLE_DEG).contains(&beta_deg) {
-            return Err(Error::input(
-                "pair.helix_angle_deg",
-                beta_deg,
-                format!(
-                    "helix angle range: must satisfy 0 <= β <= {MAX_HELIX_ANGLE_DEG} degrees \
-                     (0 = spur; one β for both gears, opposite hands)"
-                ),
-            ));
-        }
         let beta = beta_deg.to_radians();
         let (sb, cb) = (beta.sin(), beta.cos());
         // Transverse pressure angle; exactly α for a spur pair (atan(tan α) need not be α).
@@ -584,6 +524,76 @@ pub fn validate_material(material: &MaterialSpec) -> Result<()> {
             "material.poisson_ratio",
             material.poisson_ratio,
             "must satisfy 0 <= ν < 0.5",
+        ));
+    }
+    Ok(())
+}
+
+/// Checks a pair's sizes and basic-rack values before any geometry is computed; errors name
+/// the field, the value and the rule.
+fn check_inputs(spec: &PairSpec) -> Result<()> {
+    // ---- input sizes ----
+    for (i, z) in spec.teeth.iter().enumerate() {
+        if *z < 5 {
+            return Err(Error::input(
+                format!("pair.teeth[{i}]"),
+                z,
+                "a spur gear needs at least 5 teeth",
+            ));
+        }
+    }
+    require_positive("pair.module_mm", spec.module_mm)?;
+    require_positive("pair.face_width_mm", spec.face_width_mm)?;
+    require_positive("pair.addendum_coeff", spec.addendum_coeff)?;
+    require_positive("pair.dedendum_coeff", spec.dedendum_coeff)?;
+    for (i, x) in spec.profile_shift.iter().enumerate() {
+        check_finite(&format!("pair.profile_shift[{i}]"), *x)?;
+    }
+    if !(spec.pressure_angle_deg > 0.0 && spec.pressure_angle_deg < 45.0) {
+        return Err(Error::input(
+            "pair.pressure_angle_deg",
+            spec.pressure_angle_deg,
+            "must lie strictly between 0 and 45 degrees",
+        ));
+    }
+    let alpha = spec.pressure_angle_deg.to_radians();
+    let (sa, ca, ta) = (alpha.sin(), alpha.cos(), alpha.tan());
+    let rho_max = (PI / 4.0 - spec.dedendum_coeff * ta) * ca / (1.0 - sa);
+    if rho_max <= 0.0 {
+        // The rack tooth comes to a point above its dedendum line: no tip radius fits, and
+        // the pressure angle (with the dedendum) is what breaks the rule.
+        let alpha_max = (PI / 4.0 / spec.dedendum_coeff).atan().to_degrees();
+        return Err(Error::input(
+            "pair.pressure_angle_deg",
+            spec.pressure_angle_deg,
+            format!(
+                "the basic rack tooth must keep a width at the dedendum depth (h_fP* tan α < π/4): with dedendum_coeff = {} the pressure angle must be below {alpha_max:.2}°",
+                spec.dedendum_coeff
+            ),
+        ));
+    }
+    if !(spec.tool_tip_radius_coeff >= 0.0 && spec.tool_tip_radius_coeff <= rho_max) {
+        return Err(Error::input(
+            "pair.tool_tip_radius_coeff",
+            spec.tool_tip_radius_coeff,
+            format!(
+                "the tool tip radius must fit the generating rack tooth: 0 <= rho_fP* <= {rho_max:.4} \
+                 (for this dedendum and pressure angle)"
+            ),
+        ));
+    }
+    if let Some(c) = spec.center_distance_mm {
+        require_positive("pair.center_distance_mm", c)?;
+    }
+    let beta_deg = spec.helix_angle_deg;
+    if !(0.0..=MAX_HELIX_ANGLE_DEG).contains(&beta_deg) {
+        return Err(Error::input(
+            "pair.helix_angle_deg",
+            beta_deg,
+            format!(
+                "helix angle range: must satisfy 0 <= β <= {MAX_HELIX_ANGLE_DEG} degrees \
+                 (0 = spur; one β for both gears, opposite hands)"
+            ),
         ));
     }
     Ok(())
