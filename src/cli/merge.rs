@@ -18,6 +18,9 @@ pub struct Args {
     /// Remove the lock of --out (`gearsweep.lock`) left by a merge that is gone.
     #[arg(long)]
     pub break_lock: bool,
+    /// Merged results file(s): results.csv, results.parquet or both (shards may hold either).
+    #[arg(long, value_enum, default_value_t = gearsweep::sweep::parquet::ResultsFormat::Csv)]
+    pub format: gearsweep::sweep::parquet::ResultsFormat,
 }
 
 /// Runs `gearsweep merge`.
@@ -32,6 +35,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         dirs: args.dirs,
         out: args.out,
         file: args.file,
+        format: args.format,
     })?;
     drop(lock);
     println!(

@@ -7,6 +7,7 @@
 use gearsweep::integrators::backend::{open_engine, Backend};
 use gearsweep::sweep::lock::{shell_quote, DirLock, LOCK_FILE};
 use gearsweep::sweep::output;
+use gearsweep::sweep::parquet::ResultsFormat;
 use gearsweep::sweep::run::estimate;
 use gearsweep::sweep::{run_sweep, Plan, RunOptions, SweepFile};
 use std::io::IsTerminal;
@@ -55,6 +56,9 @@ pub struct Args {
     /// (SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX); combine the shards with `gearsweep merge`.
     #[arg(long, value_name = "K/N|auto", value_parser = gearsweep::sweep::shard::parse_arg)]
     pub shard: Option<gearsweep::sweep::shard::ShardArg>,
+    /// Results file(s): results.csv, results.parquet (typed columns, same rows) or both.
+    #[arg(long, value_enum, default_value_t = ResultsFormat::Csv)]
+    pub format: ResultsFormat,
 }
 
 static CANCEL: AtomicBool = AtomicBool::new(false);
@@ -144,6 +148,8 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
             .unwrap_or("")
             .to_string(),
         backend_note: format!("{}; {note}", engine.describe()),
+        format: args.format,
+        on_progress: None,
     };
     let result = run_sweep(&plan, engine.as_mut(), &opts, plan_s).and_then(|s| {
         if args.shard.is_some() {
@@ -178,12 +184,17 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     };
     if let Some(st) = &staging {
         swap_in(st, &args.out)?;
-        s.results = args.out.join("results.csv");
+        s.results = args.out.join(s.results.file_name().unwrap_or_default());
     }
     drop(lock);
     println!(
-        "wrote {} ({} rows{}), run.json{}",
+        "wrote {}{} ({} rows{}), run.json{}",
         s.results.display(),
+        if args.format == ResultsFormat::Both {
+            " and results.parquet"
+        } else {
+            ""
+        },
         s.rows,
         if s.chunks_reused > 0 {
             format!(", {} chunk(s) reused", s.chunks_reused)
@@ -283,6 +294,7 @@ fn is_ours(sub: Option<&str>, name: &str, is_dir: bool) -> bool {
                 "manifest.json"
                     | "run.json"
                     | "results.csv"
+                    | "results.parquet"
                     | ".header.csv"
                     | LOCK_FILE
                     | gearsweep::sweep::lock::BREAK_FILE

@@ -37,6 +37,13 @@ pub struct MergeOptions {
     pub out: PathBuf,
     /// The sweep file, when it is no longer where the shards recorded it.
     pub file: Option<PathBuf>,
+    /// Which merged results files to write (the shards may hold either format).
+    pub format: super::parquet::ResultsFormat,
+}
+
+/// A shard's results file: `results.csv`, else `results.parquet` (a `--format parquet` run).
+fn shard_results(s: &Shard) -> PathBuf {
+    super::parquet::results_file(&s.dir).unwrap_or_else(|| s.dir.join("results.csv"))
 }
 
 /// What a merge reports.
@@ -241,7 +248,7 @@ fn check_set(shards: Vec<Shard>) -> Result<Vec<Shard>> {
     let unfinished: Vec<&Shard> = one
         .values()
         .copied()
-        .filter(|s| !s.manifest.complete || !s.dir.join("results.csv").is_file())
+        .filter(|s| !s.manifest.complete || super::parquet::results_file(&s.dir).is_none())
         .collect();
     if !missing.is_empty() || !unfinished.is_empty() {
         let mut parts = Vec::new();
@@ -338,7 +345,7 @@ fn replan(shards: &[Shard], file: Option<&Path>) -> Result<Plan> {
 /// Checks one shard's results.csv: the sweep's columns and, row by row, the expected point id
 /// (and direction). Returns its rows.
 fn check_rows(plan: &Plan, s: &Shard, header: &[String]) -> Result<usize> {
-    let path = s.dir.join("results.csv");
+    let path = shard_results(s);
     let parse = |message: String| Error::Parse {
         path: path.clone(),
         message,
@@ -355,7 +362,15 @@ fn check_rows(plan: &Plan, s: &Shard, header: &[String]) -> Result<usize> {
             Err(parse(format!("empty, but shard has units {a}..{b}")))
         };
     }
-    let mut r = csv::Reader::from_path(&path).map_err(|e| parse(e.to_string()))?;
+    // A Parquet shard is checked through the CSV text it stands for.
+    let csv_text;
+    let input: Box<dyn std::io::Read> = if super::parquet::is_parquet(&path) {
+        csv_text = super::parquet::read(&path)?.csv_bytes()?;
+        Box::new(&csv_text[..])
+    } else {
+        Box::new(std::fs::File::open(&path).map_err(|e| Error::io(&path, e))?)
+    };
+    let mut r = csv::Reader::from_reader(input);
     let h: Vec<String> = r
         .headers()
         .map_err(|e| parse(e.to_string()))?
@@ -487,19 +502,35 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
     let results = opts.out.join("results.csv");
     let tw = Instant::now();
-    let mut parts: Vec<PathBuf> = shards
-        .iter()
-        .filter(|s| s.manifest.rows > 0)
-        .map(|s| s.dir.join("results.csv"))
-        .collect();
+    let mut parts: Vec<PathBuf> = Vec::new();
+    let mut converted: Vec<PathBuf> = Vec::new();
+    for s in shards.iter().filter(|s| s.manifest.rows > 0) {
+        let p = shard_results(s);
+        if super::parquet::is_parquet(&p) {
+            // Its CSV text, beside the merged results while they are assembled.
+            let tmp = opts
+                .out
+                .join(format!(".shard-{}.csv.tmp", s.manifest.shard[0]));
+            let bytes = super::parquet::read(&p)?.csv_bytes()?;
+            std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
+            converted.push(tmp.clone());
+            parts.push(tmp);
+        } else {
+            parts.push(p);
+        }
+    }
     if parts.is_empty() {
         let hp = opts.out.join(".header.csv");
         crate::io::write_atomic(&hp, &output::csv_bytes(&header, &[])?)?;
         parts.push(hp);
     }
     // The same assembly a single-machine run does with its chunks.
-    let written = output::assemble(&parts, &results)?;
+    let written = output::assemble(&parts, &results);
     let _ = std::fs::remove_file(opts.out.join(".header.csv"));
+    for c in &converted {
+        let _ = std::fs::remove_file(c);
+    }
+    let written = written?;
     if written != rows {
         return Err(Error::Other(format!(
             "{}: wrote {written} rows, expected {rows}",
@@ -515,6 +546,18 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
         &output::resonance(&plan),
     )?;
     let maps_s = tm.elapsed().as_secs_f64();
+    let results = if opts.format.parquet() {
+        let pq = opts.out.join(super::parquet::RESULTS_PARQUET);
+        super::parquet::write_from_csv(&results, &pq)?;
+        if opts.format.csv() {
+            results
+        } else {
+            std::fs::remove_file(&results).map_err(|e| Error::io(&results, e))?;
+            pq
+        }
+    } else {
+        results
+    };
     let (run, backends) = merged_run_json(&plan, &shards, rows, write_s, maps_s, t0);
     let text = serde_json::to_string_pretty(&run).map_err(|e| Error::Other(e.to_string()))?;
     crate::io::write_atomic(&opts.out.join("run.json"), text.as_bytes())?;

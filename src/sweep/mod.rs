@@ -11,6 +11,7 @@ pub mod keys;
 pub mod lock;
 pub mod merge;
 pub mod output;
+pub mod parquet;
 pub mod plan;
 pub mod run;
 pub mod shard;

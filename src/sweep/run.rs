@@ -45,6 +45,21 @@ pub struct RunOptions<'a> {
     pub backend_note: String,
     /// The engine's backend name (`cpu`, `gpu`).
     pub backend: String,
+    /// Which results files to write (`results.csv`, `results.parquet` or both).
+    pub format: super::parquet::ResultsFormat,
+    /// Called with (lane-steps done since the last call, lane-steps this process will
+    /// integrate), for progress displays other than the stderr bar (the Python binding's).
+    pub on_progress: Option<OnProgress<'a>>,
+}
+
+/// A progress callback: (lane-steps done since the last call, lane-steps to integrate).
+#[derive(Clone, Copy)]
+pub struct OnProgress<'a>(pub &'a (dyn Fn(u64, u64) + Sync));
+
+impl std::fmt::Debug for OnProgress<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("OnProgress(..)")
+    }
 }
 
 /// What a finished run reports.
@@ -180,10 +195,10 @@ pub fn run_sweep(
             if old.plan_sha256 == manifest.plan_sha256
                 && old.shard == manifest.shard
                 && old.complete
-                && dir.join("results.csv").exists()
+                && super::parquet::results_file(dir).is_some()
             {
                 // Nothing left to do: the run finished (chunk files are gone once results.csv is complete).
-                let results = dir.join("results.csv");
+                let results = super::parquet::results_file(dir).expect("checked");
                 let (rows, diverged) = count_rows(&results)?;
                 if rows != old.rows {
                     return Err(Error::Other(format!(
@@ -292,7 +307,12 @@ pub fn run_sweep(
         .map(|u| plan.unit_work(u))
         .sum();
     let bar = progress_bar(opts.progress, todo_work, plan, todo.len());
-    let tick = |x: u64| bar.inc(x);
+    let tick = |x: u64| {
+        bar.inc(x);
+        if let Some(f) = opts.on_progress {
+            (f.0)(x, todo_work);
+        }
+    };
     let ctl = Control {
         progress: Some(&tick),
         cancel: opts.cancel,
@@ -354,6 +374,9 @@ pub fn run_sweep(
         )));
     }
     let (_, diverged) = count_rows(&results)?;
+    if opts.format.parquet() {
+        super::parquet::write_from_csv(&results, &dir.join(super::parquet::RESULTS_PARQUET))?;
+    }
     let write_s = tw.elapsed().as_secs_f64();
     let tm = Instant::now();
     let maps = if n == 1 {
@@ -437,6 +460,13 @@ pub fn run_sweep(
     // results.csv holds every row now: drop the chunk files (a kill before this line leaves
     // them, and --resume then just re-assembles).
     let _ = std::fs::remove_dir_all(&chunk_dir);
+    let results = if opts.format.csv() {
+        results
+    } else {
+        // Parquet only: results.csv was the assembly (and the maps' input); drop it.
+        std::fs::remove_file(&results).map_err(|e| Error::io(&results, e))?;
+        dir.join(super::parquet::RESULTS_PARQUET)
+    };
     Ok(RunSummary {
         results,
         rows,
@@ -586,8 +616,11 @@ fn pair_json(plan: &Plan) -> Vec<PairJson> {
         .collect()
 }
 
-/// Rows of `results` and how many of them diverged.
+/// Rows of `results` (CSV or Parquet) and how many of them diverged.
 fn count_rows(results: &Path) -> Result<(usize, usize)> {
+    if super::parquet::is_parquet(results) {
+        return super::parquet::count_rows(results);
+    }
     let mut r = csv::Reader::from_path(results).map_err(|e| Error::Parse {
         path: results.into(),
         message: e.to_string(),

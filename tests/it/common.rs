@@ -55,3 +55,45 @@ pub fn have_gpu() -> bool {
         }
     }
 }
+
+/// Runs the binary with `args`, asserting it exits 0; returns its output.
+pub fn run_ok(args: &[&str]) -> Output {
+    let o = gearsweep(args);
+    assert!(
+        o.status.success(),
+        "gearsweep {}: {}\n{}",
+        args.join(" "),
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+/// `gearsweep sweep FILE --backend cpu --out OUT extra...`, asserting it exits 0. Scheduler
+/// variables are not inherited (a test may run inside a Slurm job).
+pub fn sweep_cpu(file: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut c = Command::new(BIN);
+    c.arg("sweep")
+        .arg(file)
+        .args(["--backend", "cpu", "--out"])
+        .arg(out)
+        .args(extra);
+    for k in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_COUNT",
+        "SLURM_ARRAY_TASK_MIN",
+        "JOB_COMPLETION_INDEX",
+        "GEARSWEEP_SHARD_COUNT",
+    ] {
+        c.env_remove(k);
+    }
+    let o = c.output().expect("run gearsweep");
+    assert!(
+        o.status.success(),
+        "sweep {}: {}\n{}",
+        file.display(),
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}

@@ -11,6 +11,7 @@ mod dynamics;
 mod geometry;
 mod gpu;
 mod maps;
+mod parquet;
 mod run_dir;
 mod shard_merge;
 mod stiffness;

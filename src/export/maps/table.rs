@@ -25,8 +25,12 @@ pub struct ResultsTable {
 }
 
 impl ResultsTable {
-    /// Reads `path` (header row of column names, one row per grid point).
+    /// Reads `path` (header row of column names, one row per grid point): a results.csv, or
+    /// a results.parquet (recognised by its magic bytes), which reads to the same table.
     pub fn read(path: &Path) -> Result<Self> {
+        if crate::sweep::parquet::is_parquet(path) {
+            return Self::from_parquet(path);
+        }
         let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
         Self::from_reader(std::io::BufReader::new(file), path)
     }
@@ -63,6 +67,38 @@ impl ResultsTable {
             cols: builders.into_iter().map(ColBuilder::finish).collect(),
             rows,
             source: source.to_path_buf(),
+        })
+    }
+
+    /// Reads a results.parquet: numeric columns directly (nulls as NaN, as an empty CSV cell),
+    /// the others through their CSV cell text, so the table equals the CSV's.
+    fn from_parquet(path: &Path) -> Result<Self> {
+        use crate::sweep::parquet::Values;
+        let t = crate::sweep::parquet::read(path)?;
+        let cols = t
+            .values
+            .iter()
+            .map(|v| match v {
+                Values::F64(x) => {
+                    ColumnData::Num(x.iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+                }
+                Values::I64(x) => {
+                    ColumnData::Num(x.iter().map(|x| x.map_or(f64::NAN, |i| i as f64)).collect())
+                }
+                other => {
+                    let mut b = ColBuilder::default();
+                    for i in 0..other.len() {
+                        b.push(&other.csv_cell(i));
+                    }
+                    b.finish()
+                }
+            })
+            .collect();
+        Ok(ResultsTable {
+            names: t.names,
+            cols,
+            rows: t.rows,
+            source: path.to_path_buf(),
         })
     }
 
