@@ -14,6 +14,7 @@ pub mod geometry;
 pub mod integrators;
 pub mod io;
 pub mod model;
+pub mod report;
 pub mod stiffness;
 pub mod sweep;
 

@@ -3,10 +3,9 @@
 use gearsweep::error::Error;
 use gearsweep::export::dte_plot::{self, DtePoint};
 use gearsweep::integrators::backend::{open_engine, Backend};
-use gearsweep::integrators::cpu::{trajectory, Sample};
 use gearsweep::integrators::Control;
-use gearsweep::model::layout::contact;
 use gearsweep::model::{Case, Metrics};
+use gearsweep::report::{simulate_report, state_name, timeseries, SimulateReport};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -39,40 +38,13 @@ pub struct Args {
     pub timeseries_cycles: u32,
 }
 
-/// The JSON object printed by `--json` and written to metrics.json.
-#[derive(serde::Serialize)]
-struct Report<'a> {
-    #[serde(flatten)]
-    metrics: serde_json::Value,
-    backend: &'a str,
-    steps_per_mesh: u32,
-    transient_mesh_cycles: u32,
-    record_mesh_cycles: u32,
-    mean_mesh_stiffness_n_per_um: f64,
-    equivalent_mass_kg: f64,
-    backlash_um: f64,
-    load_n_per_mm: f64,
-    damping_ratio: f64,
-}
-
 /// Runs `gearsweep simulate`.
 pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     let case = Case::load(&args.file, &args.sets)?;
     let (mut engine, note) = open_engine(args.backend, args.adapter.as_deref())?;
     let states = engine.run(&case.batch(), &Control::default())?;
     let m = case.metrics(&states[0]);
-    let report = Report {
-        metrics: m.to_json(),
-        backend: &note,
-        steps_per_mesh: case.schedule.steps_per_mesh,
-        transient_mesh_cycles: case.schedule.transient_mesh_cycles,
-        record_mesh_cycles: case.schedule.record_mesh_cycles,
-        mean_mesh_stiffness_n_per_um: case.pair.mean_stiffness_n_per_m * 1e-6,
-        equivalent_mass_kg: case.pair.mass.equivalent_mass_kg,
-        backlash_um: case.point.backlash_um,
-        load_n_per_mm: case.point.load_n_per_mm,
-        damping_ratio: case.point.damping_ratio,
-    };
+    let report = simulate_report(&case, &m, &note);
     if let Some(dir) = &args.out {
         write_outputs(&case, dir, args.every, args.timeseries_cycles, &report)?;
     }
@@ -137,43 +109,15 @@ fn summary(case: &Case, m: &Metrics, note: &str) -> String {
     s
 }
 
-fn state_name(c: u32) -> &'static str {
-    match c {
-        contact::DRIVE => "contact",
-        contact::SEPARATED => "separated",
-        _ => "back_contact",
-    }
-}
-
 fn write_outputs(
     case: &Case,
     dir: &std::path::Path,
     every: Option<u32>,
     cycles: u32,
-    report: &Report,
+    report: &SimulateReport,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let sched = case.schedule;
-    let f_mesh = case.point.mesh_frequency_hz(&case.pair);
-    let omega = case.point.speed_ratio(&case.pair);
-    let every = every
-        .unwrap_or_else(|| ((sched.steps_per_mesh as f64 * omega / 16.0).floor() as u32).max(1));
-    let mut samples: Vec<Sample> = Vec::new();
-    let steps = match cycles {
-        0 => sched.total_steps(),
-        c => sched
-            .total_steps()
-            .min(c as u64 * sched.steps_per_mesh as u64),
-    };
-    trajectory(
-        &case.lane(),
-        &case.nodes.data,
-        sched.steps_per_mesh,
-        steps as u32,
-        every,
-        |s| samples.push(s),
-    );
-    let km = case.pair.mean_stiffness_n_per_m;
+    let ts = timeseries(case, every, cycles);
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
         "time_s",
@@ -184,23 +128,22 @@ fn write_outputs(
         "mesh_stiffness_n_per_um",
         "contact_state",
     ])?;
-    let mut pts = Vec::with_capacity(samples.len());
-    for s in &samples {
-        let t = s.step as f64 / (sched.steps_per_mesh as f64 * f_mesh);
-        let phase = (s.step % sched.steps_per_mesh) as f64 / sched.steps_per_mesh as f64;
+    let mut pts = Vec::with_capacity(ts.time_s.len());
+    for i in 0..ts.time_s.len() {
+        let t = ts.time_s[i];
         w.write_record([
             format!("{t:.9e}"),
-            format!("{phase:.6}"),
-            format!("{:.6}", s.q),
-            format!("{:.6}", s.v * f_mesh * 1e-3),
-            format!("{:.6}", s.force * km * 1e-6),
-            format!("{:.6}", s.stiffness * km * 1e-6),
-            state_name(s.contact).to_string(),
+            format!("{:.6}", ts.mesh_phase[i]),
+            format!("{:.6}", ts.dte_um[i]),
+            format!("{:.6}", ts.dte_velocity_mm_s[i]),
+            format!("{:.6}", ts.tooth_force_n[i]),
+            format!("{:.6}", ts.mesh_stiffness_n_per_um[i]),
+            state_name(ts.contact[i]).to_string(),
         ])?;
         pts.push(DtePoint {
             t_ms: t * 1e3,
-            dte_um: s.q,
-            contact: s.contact,
+            dte_um: ts.dte_um[i],
+            contact: ts.contact[i],
         });
     }
     gearsweep::io::write_atomic(&dir.join("timeseries.csv"), &w.into_inner()?)?;

@@ -1,13 +1,8 @@
 //! `gearsweep stiffness PAIR.toml [--json] [--table OUT.csv] [--plot OUT.png|OUT.svg]`
 
-use gearsweep::error::{Error, Result};
+use gearsweep::error::Result;
 use gearsweep::export::stiffness_plot::{draw_stiffness_plot, plot_format};
-use gearsweep::geometry::{validate_material, PairGeometry};
-use gearsweep::model::{resolve_mass, CaseFile, MassResolution};
-use gearsweep::stiffness::{
-    analytical_table, iso6336_method_b, Iso6336Stiffness, MeshStiffnessTable,
-};
-use serde_json::json;
+use gearsweep::report::StiffnessReport;
 use std::path::PathBuf;
 
 /// Arguments of `gearsweep stiffness`.
@@ -32,94 +27,9 @@ pub struct Args {
     pub sets: Vec<String>,
 }
 
-/// Largest `--samples` accepted (a cycle table of 16 MiB of f64).
-pub const MAX_SAMPLES: usize = 1 << 20;
-
-/// Everything the command computes.
-#[derive(Debug, Clone)]
-pub struct StiffnessReport {
-    /// The pair geometry.
-    pub geometry: PairGeometry,
-    /// The sampled cycle.
-    pub table: MeshStiffnessTable,
-    /// ISO 6336-1 Method B cross-check.
-    pub iso: Iso6336Stiffness,
-    /// m_e and f_n.
-    pub mass: MassResolution,
-}
-
 /// Loads the file and computes geometry, table, ISO values and m_e/f_n (no output).
 pub fn compute(args: &Args) -> Result<StiffnessReport> {
-    if !(2..=MAX_SAMPLES).contains(&args.samples) {
-        return Err(Error::input(
-            "--samples",
-            args.samples,
-            format!("must be between 2 and {MAX_SAMPLES}"),
-        ));
-    }
-    let case = CaseFile::load(&args.file, &args.sets)?;
-    let (pair, material) = case.pair_and_material()?;
-    validate_material(&material)?;
-    let geometry = PairGeometry::new(&pair)?;
-    let table = analytical_table(&geometry, &material, args.samples)?;
-    let iso = iso6336_method_b(&geometry, &material);
-    let mass = resolve_mass(
-        &case.spec.dynamics,
-        table.mean(),
-        geometry.base_radius_m,
-        || geometry.solid_blank_inertia_kg_m2(&material),
-    )?;
-    Ok(StiffnessReport {
-        geometry,
-        table,
-        iso,
-        mass,
-    })
-}
-
-/// The `--json` object.
-pub fn to_json(r: &StiffnessReport) -> serde_json::Value {
-    let g = &r.geometry;
-    let l = g.line_of_action;
-    let mm = |v: f64| v * 1e3;
-    let pair2 = |v: [f64; 2]| [mm(v[0]), mm(v[1])];
-    json!({
-        "teeth": g.spec.teeth,
-        "module_mm": g.spec.module_mm,
-        "profile_shift": g.spec.profile_shift,
-        "face_width_mm": g.spec.face_width_mm,
-        "contact_ratio": g.contact_ratio,
-        "working_pressure_angle_deg": g.working_pressure_angle_rad.to_degrees(),
-        "center_distance_mm": mm(g.center_distance_m),
-        "zero_backlash_center_distance_mm": mm(g.zero_backlash_center_distance_m),
-        "backlash_um": g.backlash_m * 1e6,
-        "base_pitch_mm": mm(g.base_pitch_m),
-        "base_radius_mm": pair2(g.base_radius_m),
-        "tip_radius_mm": pair2(g.tip_radius_m),
-        "root_radius_mm": pair2(g.root_radius_m),
-        "form_radius_mm": pair2(g.form_radius_m),
-        "bore_radius_mm": pair2(g.bore_radius_m),
-        "tip_thickness_mm": pair2(g.tip_thickness_m),
-        "tip_shortening_coeff": g.tip_shortening_coeff,
-        "tip_shortening_applied": g.tip_shortening_applied,
-        "line_of_action_mm": { "A": mm(l.a), "B": mm(l.b), "C": mm(l.c), "D": mm(l.d), "E": mm(l.e) },
-        "samples": r.table.len(),
-        "mesh_stiffness_n_per_um": {
-            "mean": r.table.mean() * 1e-6,
-            "max": r.table.max() * 1e-6,
-            "min": r.table.min() * 1e-6,
-        },
-        "iso6336": {
-            "theoretical_single_n_per_mm_um": r.iso.theoretical_single_n_per_mm_um,
-            "single_stiffness_n_per_mm_um": r.iso.single_stiffness_n_per_mm_um,
-            "mesh_stiffness_n_per_mm_um": r.iso.mesh_stiffness_n_per_mm_um,
-            "mesh_stiffness_n_per_um": r.iso.mesh_stiffness_n_per_um,
-            "within_fit_range": r.iso.within_fit_range,
-        },
-        "equivalent_mass_kg": r.mass.equivalent_mass_kg,
-        "natural_frequency_hz": r.mass.natural_frequency_hz,
-        "mass_source": r.mass.source,
-    })
+    gearsweep::report::stiffness(&args.file, &args.sets, args.samples)
 }
 
 /// The human-readable summary.
@@ -213,7 +123,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         draw_stiffness_plot(p, &report.geometry, &report.table)?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&to_json(&report))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&gearsweep::report::stiffness_json(&report))?
+        );
     } else {
         print!("{}", summary(&report));
     }
