@@ -5,8 +5,8 @@ use gearsweep::export::dte_plot::{self, DtePoint};
 use gearsweep::integrators::backend::{open_engine, Backend};
 use gearsweep::integrators::cpu::{trajectory, Sample};
 use gearsweep::integrators::Control;
-use gearsweep::model::layout::contact;
-use gearsweep::model::{poincare_samples, Case, CaseFile, Metrics};
+use gearsweep::model::{Case, CaseFile, Metrics};
+use gearsweep::report::{normal_load, simulate_report, state_name, SimulateReport};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -39,30 +39,6 @@ pub struct Args {
     pub timeseries_cycles: u32,
 }
 
-/// The JSON object printed by `--json` and written to metrics.json.
-#[derive(serde::Serialize)]
-struct Report<'a> {
-    #[serde(flatten)]
-    metrics: serde_json::Value,
-    backend: &'a str,
-    steps_per_mesh: u32,
-    transient_mesh_cycles: u32,
-    record_mesh_cycles: u32,
-    mean_mesh_stiffness_n_per_um: f64,
-    equivalent_mass_kg: f64,
-    backlash_um: f64,
-    load_n_per_mm: f64,
-    /// Helical pairs only: the normal force per face width F_bn/b = (F_bt/b)/cos β_b.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    normal_load_n_per_mm: Option<f64>,
-    damping_ratio: f64,
-    /// The last `integration.poincare_samples` Poincaré samples x_d \[µm\], oldest first.
-    poincare_um: Vec<f64>,
-    /// Warnings about the run (a transient too short for the free response to decay).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    warnings: Vec<String>,
-}
-
 /// Runs `gearsweep simulate`.
 pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     if let Some(dir) = &args.out {
@@ -76,25 +52,7 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     let (mut engine, note) = open_engine(args.backend, args.adapter.as_deref())?;
     let states = engine.run(&case.batch(), &Control::default())?;
     let m = case.metrics(&states[0]);
-    let report = Report {
-        metrics: m.to_json(),
-        backend: &note,
-        steps_per_mesh: case.schedule.steps_per_mesh,
-        transient_mesh_cycles: case.schedule.transient_mesh_cycles,
-        record_mesh_cycles: case.schedule.record_mesh_cycles,
-        mean_mesh_stiffness_n_per_um: case.pair.mean_stiffness_n_per_m * 1e-6,
-        equivalent_mass_kg: case.pair.mass.equivalent_mass_kg,
-        backlash_um: case.point.backlash_um,
-        load_n_per_mm: case.point.load_n_per_mm,
-        normal_load_n_per_mm: normal_load(&case),
-        damping_ratio: case.point.damping_ratio,
-        poincare_um: if m.converged {
-            poincare_samples(&states[0], case.file.spec.integration.poincare_count()?)
-        } else {
-            Vec::new()
-        },
-        warnings: case.warnings(),
-    };
+    let report = simulate_report(&case, &states[0], &m, &note)?;
     for w in &report.warnings {
         eprintln!("warning: {w}");
     }
@@ -119,13 +77,6 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         return Ok(super::Outcome::Diverged { rows: 1, of: 1 });
     }
     Ok(super::Outcome::Done)
-}
-
-/// F_bn/b of a helical pair (`load_n_per_mm` is the transverse F_bt/b); None for spur.
-fn normal_load(case: &Case) -> Option<f64> {
-    let g = &case.pair.geometry;
-    g.is_helical()
-        .then(|| case.point.load_n_per_mm * g.normal_force_factor())
 }
 
 /// Refuses (exit 2) an `--out` that holds a sweep run, or is a folder of one (`maps/`): the
@@ -208,20 +159,12 @@ fn summary(case: &Case, m: &Metrics, note: &str) -> String {
     s
 }
 
-fn state_name(c: u32) -> &'static str {
-    match c {
-        contact::DRIVE => "contact",
-        contact::SEPARATED => "separated",
-        _ => "back_contact",
-    }
-}
-
 fn write_outputs(
     case: &Case,
     dir: &std::path::Path,
     every: Option<u32>,
     cycles: u32,
-    report: &Report,
+    report: &SimulateReport,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let sched = case.schedule;

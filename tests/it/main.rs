@@ -14,6 +14,7 @@ mod hardening2;
 mod helical;
 mod maps;
 mod microgeometry;
+mod parquet;
 mod run_dir;
 mod shard_merge;
 mod stiffness;

@@ -1,0 +1,335 @@
+//! The reports of the single-case commands, shared by the CLI and the Python binding: the
+//! `stiffness --json` object ([`stiffness`], [`stiffness_of`], [`stiffness_json`]) and the
+//! `simulate --json` object with its time series ([`simulate_report`], [`timeseries`]).
+
+use crate::error::{Error, Result};
+use crate::geometry::{validate_material, PairGeometry};
+use crate::integrators::cpu::{trajectory, Sample};
+use crate::model::layout::{contact, LaneState};
+use crate::model::{poincare_samples, resolve_mass, Case, CaseFile, MassResolution, Metrics};
+use crate::stiffness::{
+    analytical_table, iso6336_method_b, AnalyticalModel, Iso6336Stiffness, LoadedTe,
+    MeshStiffnessTable, ReliefProfile,
+};
+use serde_json::json;
+use std::path::Path;
+
+/// Largest `--samples` accepted (a cycle table of 16 MiB of f64).
+pub const MAX_SAMPLES: usize = 1 << 20;
+
+/// Everything the command computes.
+#[derive(Debug, Clone)]
+pub struct StiffnessReport {
+    /// The pair geometry.
+    pub geometry: PairGeometry,
+    /// The sampled cycle.
+    pub table: MeshStiffnessTable,
+    /// ISO 6336-1 Method B cross-check.
+    pub iso: Iso6336Stiffness,
+    /// m_e and f_n.
+    pub mass: MassResolution,
+    /// The profile modifications (none: all zero).
+    pub relief: ReliefProfile,
+    /// Whether the file has a `[modification]` table.
+    pub modified: bool,
+    /// The loaded TE at `--load` (with the load \[N/mm\]).
+    pub lte: Option<(LoadedTe, f64)>,
+}
+
+/// Loads a pair (or case) file with `--set` overrides and computes its report.
+pub fn stiffness(
+    file: &Path,
+    sets: &[String],
+    samples: usize,
+    load_n_per_mm: Option<f64>,
+) -> Result<StiffnessReport> {
+    check_samples(samples)?;
+    let case = CaseFile::load_with(file, sets, &crate::sweep::keys::bare_set_key)?;
+    stiffness_of(case, samples, load_n_per_mm)
+}
+
+fn check_samples(samples: usize) -> Result<()> {
+    if !(2..=MAX_SAMPLES).contains(&samples) {
+        return Err(Error::input(
+            "--samples",
+            samples,
+            format!("must be between 2 and {MAX_SAMPLES}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Geometry, the sampled cycle, ISO values, m_e/f_n and, with a load, the loaded TE of a
+/// resolved case document (the `stiffness` command's report).
+pub fn stiffness_of(
+    case: CaseFile,
+    samples: usize,
+    load_n_per_mm: Option<f64>,
+) -> Result<StiffnessReport> {
+    check_samples(samples)?;
+    let (pair, material) = case.pair_and_material()?;
+    validate_material(&material)?;
+    let geometry = PairGeometry::new(&pair)?;
+    let table = analytical_table(&geometry, &material, samples)?;
+    let iso = iso6336_method_b(&geometry, &material);
+    let mass = resolve_mass(
+        &case.spec.dynamics,
+        table.mean(),
+        geometry.base_radius_m,
+        || geometry.solid_blank_inertia_kg_m2(&material),
+    )?;
+    let modification = case.modification_spec()?;
+    let relief = match &modification {
+        Some(m) => ReliefProfile::resolve(m, &geometry)?,
+        None => ReliefProfile::none(&geometry),
+    };
+    let lte = match load_n_per_mm {
+        None => None,
+        Some(w) => {
+            if !w.is_finite() || w < 0.0 {
+                return Err(Error::input(
+                    "--load",
+                    w,
+                    "must be a finite number >= 0 [N/mm]",
+                ));
+            }
+            let n = table.len();
+            let model = AnalyticalModel::new(&geometry, &material)?;
+            // The table's samples where it has them (bit for bit), the model elsewhere (the
+            // continuity test looks just before E).
+            let k = |phase: f64| {
+                let p = phase * n as f64;
+                if (p - p.round()).abs() < 1e-9 {
+                    table.pair_n_per_m[(p.round() as usize) % n]
+                } else {
+                    model.slot_stiffness(phase)
+                }
+            };
+            let e = |phase: f64| relief.slot_gaps_um(phase);
+            let force = w * geometry.spec.face_width_mm;
+            Some((LoadedTe::solve(&k, &e, force, n, geometry.contact_ratio), w))
+        }
+    };
+    Ok(StiffnessReport {
+        geometry,
+        table,
+        iso,
+        mass,
+        relief,
+        modified: modification.is_some(),
+        lte,
+    })
+}
+
+/// The `--json` object.
+pub fn stiffness_json(r: &StiffnessReport) -> serde_json::Value {
+    let g = &r.geometry;
+    let l = g.line_of_action;
+    let mm = |v: f64| v * 1e3;
+    let pair2 = |v: [f64; 2]| [mm(v[0]), mm(v[1])];
+    let mut o = json!({
+        "teeth": g.spec.teeth,
+        "module_mm": g.spec.module_mm,
+        "profile_shift": g.spec.profile_shift,
+        "face_width_mm": g.spec.face_width_mm,
+        "contact_ratio": g.contact_ratio,
+        "helix_angle_deg": g.spec.helix_angle_deg,
+        "base_helix_angle_deg": g.base_helix_angle_rad.to_degrees(),
+        "transverse_module_mm": mm(g.transverse_module_m),
+        "transverse_pressure_angle_deg": g.transverse_pressure_angle_rad.to_degrees(),
+        "overlap_ratio": g.overlap_ratio,
+        "total_contact_ratio": g.total_contact_ratio,
+        "working_pressure_angle_deg": g.working_pressure_angle_rad.to_degrees(),
+        "center_distance_mm": mm(g.center_distance_m),
+        "zero_backlash_center_distance_mm": mm(g.zero_backlash_center_distance_m),
+        "backlash_um": g.backlash_m * 1e6,
+        "base_pitch_mm": mm(g.base_pitch_m),
+        "base_radius_mm": pair2(g.base_radius_m),
+        "tip_radius_mm": pair2(g.tip_radius_m),
+        "root_radius_mm": pair2(g.root_radius_m),
+        "form_radius_mm": pair2(g.form_radius_m),
+        "bore_radius_mm": pair2(g.bore_radius_m),
+        "tip_thickness_mm": pair2(g.tip_thickness_m),
+        "tip_shortening_coeff": g.tip_shortening_coeff,
+        "tip_shortening_applied": g.tip_shortening_applied,
+        "line_of_action_mm": { "A": mm(l.a), "B": mm(l.b), "C": mm(l.c), "D": mm(l.d), "E": mm(l.e) },
+        "samples": r.table.len(),
+        "mesh_stiffness_n_per_um": {
+            "mean": r.table.mean() * 1e-6,
+            "max": r.table.max() * 1e-6,
+            "min": r.table.min() * 1e-6,
+            "ripple": r.table.ripple(),
+        },
+        "iso6336": {
+            "theoretical_single_n_per_mm_um": r.iso.theoretical_single_n_per_mm_um,
+            "single_stiffness_n_per_mm_um": r.iso.single_stiffness_n_per_mm_um,
+            "mesh_stiffness_n_per_mm_um": r.iso.mesh_stiffness_n_per_mm_um,
+            "mesh_stiffness_n_per_um": r.iso.mesh_stiffness_n_per_um,
+            "within_fit_range": r.iso.within_fit_range,
+        },
+        "equivalent_mass_kg": r.mass.equivalent_mass_kg,
+        "natural_frequency_hz": r.mass.natural_frequency_hz,
+        "mass_source": r.mass.source,
+    });
+    if r.modified || r.lte.is_some() {
+        let relief = |x: &[crate::stiffness::modification::Relief; 2]| {
+            json!({
+                "amount_um": [x[0].amount_um, x[1].amount_um],
+                "length_mm": [mm(x[0].length_m), mm(x[1].length_m)],
+                "exponent": x[0].exponent,
+            })
+        };
+        o["modification"] = json!({
+            "tip_relief": relief(&r.relief.tip),
+            "root_relief": relief(&r.relief.root),
+        });
+    }
+    if let Some((lte, load)) = &r.lte {
+        let s = lte.summary();
+        o["load_n_per_mm"] = json!(load);
+        o["loaded_transmission_error_um"] = json!({
+            "mean": s.mean, "min": s.min, "max": s.max, "pp": s.pp,
+        });
+        o["effective_contact_ratio"] = json!(lte.effective_contact_ratio());
+        o["loaded_transmission_error_continuous"] = json!(lte.continuous);
+    }
+    o
+}
+
+/// The JSON object printed by `--json` and written to metrics.json.
+#[derive(serde::Serialize)]
+pub struct SimulateReport<'a> {
+    /// The metrics (`Metrics::to_json`), flattened into the object.
+    #[serde(flatten)]
+    pub metrics: serde_json::Value,
+    /// `backend` in the JSON object.
+    pub backend: &'a str,
+    /// `steps_per_mesh` in the JSON object.
+    pub steps_per_mesh: u32,
+    /// `transient_mesh_cycles` in the JSON object.
+    pub transient_mesh_cycles: u32,
+    /// `record_mesh_cycles` in the JSON object.
+    pub record_mesh_cycles: u32,
+    /// `mean_mesh_stiffness_n_per_um` in the JSON object.
+    pub mean_mesh_stiffness_n_per_um: f64,
+    /// `equivalent_mass_kg` in the JSON object.
+    pub equivalent_mass_kg: f64,
+    /// `backlash_um` in the JSON object.
+    pub backlash_um: f64,
+    /// `load_n_per_mm` in the JSON object.
+    pub load_n_per_mm: f64,
+    /// Helical pairs only: the normal force per face width F_bn/b = (F_bt/b)/cos β_b.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub normal_load_n_per_mm: Option<f64>,
+    /// `damping_ratio` in the JSON object.
+    pub damping_ratio: f64,
+    /// The last `integration.poincare_samples` Poincaré samples x_d \[µm\], oldest first.
+    pub poincare_um: Vec<f64>,
+    /// Warnings about the run (a transient too short for the free response to decay).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
+}
+
+/// The `simulate --json` object of a case whose lane ended in `state` with metrics `m`,
+/// computed by the engine `note`.
+pub fn simulate_report<'a>(
+    case: &Case,
+    state: &LaneState<f64>,
+    m: &Metrics,
+    note: &'a str,
+) -> Result<SimulateReport<'a>> {
+    Ok(SimulateReport {
+        metrics: m.to_json(),
+        backend: note,
+        steps_per_mesh: case.schedule.steps_per_mesh,
+        transient_mesh_cycles: case.schedule.transient_mesh_cycles,
+        record_mesh_cycles: case.schedule.record_mesh_cycles,
+        mean_mesh_stiffness_n_per_um: case.pair.mean_stiffness_n_per_m * 1e-6,
+        equivalent_mass_kg: case.pair.mass.equivalent_mass_kg,
+        backlash_um: case.point.backlash_um,
+        load_n_per_mm: case.point.load_n_per_mm,
+        normal_load_n_per_mm: normal_load(case),
+        damping_ratio: case.point.damping_ratio,
+        poincare_um: if m.converged {
+            poincare_samples(state, case.file.spec.integration.poincare_count()?)
+        } else {
+            Vec::new()
+        },
+        warnings: case.warnings(),
+    })
+}
+
+/// F_bn/b of a helical pair (`load_n_per_mm` is the transverse F_bt/b); None for spur.
+pub fn normal_load(case: &Case) -> Option<f64> {
+    let g = &case.pair.geometry;
+    g.is_helical()
+        .then(|| case.point.load_n_per_mm * g.normal_force_factor())
+}
+
+/// The name of a contact state code in `timeseries.csv`.
+pub fn state_name(c: u32) -> &'static str {
+    match c {
+        contact::DRIVE => "contact",
+        contact::SEPARATED => "separated",
+        _ => "back_contact",
+    }
+}
+
+/// The f64 CPU kernel's trajectory from t = 0 in physical units (`simulate --out`'s
+/// timeseries.csv, before formatting).
+#[derive(Debug, Clone, Default)]
+pub struct TimeSeries {
+    /// t \[s\].
+    pub time_s: Vec<f64>,
+    /// Mesh phase in [0, 1).
+    pub mesh_phase: Vec<f64>,
+    /// x_d \[µm\].
+    pub dte_um: Vec<f64>,
+    /// dx_d/dt \[mm/s\].
+    pub dte_velocity_mm_s: Vec<f64>,
+    /// Elastic tooth force \[N\].
+    pub tooth_force_n: Vec<f64>,
+    /// Mesh stiffness \[N/µm\].
+    pub mesh_stiffness_n_per_um: Vec<f64>,
+    /// Contact state code (see [`state_name`]).
+    pub contact: Vec<u32>,
+}
+
+/// The first `cycles` mesh cycles (0: the whole run), every `every`-th step (default: ≥ 16
+/// samples per natural period).
+pub fn timeseries(case: &Case, every: Option<u32>, cycles: u32) -> TimeSeries {
+    let sched = case.schedule;
+    let f_mesh = case.point.mesh_frequency_hz(&case.pair);
+    let omega = case.point.speed_ratio(&case.pair);
+    let every = every
+        .unwrap_or_else(|| ((sched.steps_per_mesh as f64 * omega / 16.0).floor() as u32).max(1));
+    let mut samples: Vec<Sample> = Vec::new();
+    let steps = match cycles {
+        0 => sched.total_steps(),
+        c => sched
+            .total_steps()
+            .min(c as u64 * sched.steps_per_mesh as u64),
+    };
+    trajectory(
+        &case.lane(),
+        &case.nodes.data,
+        sched.steps_per_mesh,
+        steps as u32,
+        every,
+        |s| samples.push(s),
+    );
+    let km = case.pair.mean_stiffness_n_per_m;
+    let mut ts = TimeSeries::default();
+    for s in &samples {
+        ts.time_s
+            .push(s.step as f64 / (sched.steps_per_mesh as f64 * f_mesh));
+        ts.mesh_phase
+            .push((s.step % sched.steps_per_mesh) as f64 / sched.steps_per_mesh as f64);
+        ts.dte_um.push(s.q);
+        ts.dte_velocity_mm_s.push(s.v * f_mesh * 1e-3);
+        ts.tooth_force_n.push(s.force * km * 1e-6);
+        ts.mesh_stiffness_n_per_um.push(s.stiffness * km * 1e-6);
+        ts.contact.push(s.contact);
+    }
+    ts
+}
