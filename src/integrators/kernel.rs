@@ -6,8 +6,11 @@
 //! 2M + 1-node tables, steps in segments that end at a mesh-cycle boundary (per-cycle work —
 //! divergence test, cycle sums, Poincaré sample — outside the step loop), the tooth force at a
 //! recorded step's start reused from the previous step's observation, the same divergence
-//! rule ([`diverged`]) and the same member names. The f32 CPU engine and the shader agree to
-//! rounding (a test compares them on lavapipe).
+//! rule ([`diverged`]) and the same member names. They are not bit-identical: on lavapipe one
+//! lane in four differs by an ulp after one mesh cycle (the shader compiler rounds some
+//! operations differently). The test `gpu::f32_cpu_engine_mirrors_the_shader` holds what is
+//! measured: periodic lanes within 1e-5 of the DTE amplitude on every metric (8.4e-6 worst,
+//! in the f32 RMS sums) and the same regime and period on every impacting lane.
 //!
 //! Equation (mesh-period time τ, q = x_d in µm, ' = d/dτ):
 //!   q'' = a·(f − Σ_j κ_j(φ)·g(q + A·cos 2πφ + e_j(φ))) − b·q'
