@@ -119,6 +119,12 @@ pub fn is_output_column(name: &str) -> bool {
         || crate::model::is_response_metric(name)
 }
 
+/// True for a swept input column (a sweepable key's column that is not written as a metric):
+/// the columns a curve or map reduction runs over.
+pub fn is_swept_input(name: &str) -> bool {
+    input_column(name).is_some() && metric(name).is_none()
+}
+
 /// True when an axis's column is written in the metric columns instead (speed ratio, f_n).
 fn written_as_metric(col: &ColumnInfo) -> bool {
     metric(col.name).is_some()

@@ -506,14 +506,17 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
             results.display()
         )));
     }
+    let dirs: Vec<&Path> = shards.iter().map(|s| s.dir.as_path()).collect();
+    super::poincare::merge_shards(&plan, &dirs, &opts.out)?;
     let write_s = tw.elapsed().as_secs_f64();
     let tm = Instant::now();
-    let maps = output::draw_maps(
+    let mut maps = output::draw_maps(
         &results,
         &plan.file.maps,
         &opts.out.join("maps"),
         &output::resonance(&plan),
     )?;
+    maps.extend(output::draw_views(&plan, &opts.out)?);
     let maps_s = tm.elapsed().as_secs_f64();
     let (run, backends) = merged_run_json(&plan, &shards, rows, write_s, maps_s, t0);
     let text = serde_json::to_string_pretty(&run).map_err(|e| Error::Other(e.to_string()))?;

@@ -12,6 +12,7 @@ pub mod lock;
 pub mod merge;
 pub mod output;
 pub mod plan;
+pub mod poincare;
 pub mod run;
 pub mod shard;
 pub mod spec;

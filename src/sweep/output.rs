@@ -220,3 +220,54 @@ pub fn draw_maps(
     }
     crate::export::maps::draw_maps_from_csv(results_csv, maps, maps_dir, Some(resonance))
 }
+
+/// Checks that each curve and bifurcation diagram names existing columns.
+pub fn check_views(plan: &Plan, columns: &[String]) -> Result<()> {
+    use crate::export::maps::views_spec::x_column;
+    let has = |c: &str| columns.iter().any(|x| x == c);
+    let mut named: Vec<(String, String)> = vec![];
+    for (i, c) in plan.file.curves.iter().enumerate() {
+        let f = format!("output.curve[{i}]");
+        named.push((format!("{f}.x"), x_column(&c.x, c.speed_axis)));
+        named.push((format!("{f}.metric"), c.metric.clone()));
+        named.extend(c.series.clone().map(|s| (format!("{f}.series"), s)));
+        named.extend(
+            c.filters
+                .iter()
+                .map(|(k, _)| (format!("{f}.where.{k}"), k.clone())),
+        );
+    }
+    for (i, b) in plan.file.bifurcations.iter().enumerate() {
+        let f = format!("output.bifurcation[{i}]");
+        named.push((format!("{f}.x"), x_column(&b.x, b.speed_axis)));
+        named.extend(
+            b.filters
+                .iter()
+                .map(|(k, _)| (format!("{f}.where.{k}"), k.clone())),
+        );
+    }
+    match named.into_iter().find(|(_, c)| !has(c)) {
+        Some((f, c)) => Err(Error::input(
+            f,
+            &c,
+            format!("not a results.csv column ({})", columns.join(", ")),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Draws the file's curves and bifurcation diagrams into `DIR/curves/` from `DIR/results.csv`
+/// and `DIR/poincare.csv`.
+pub fn draw_views(plan: &Plan, dir: &Path) -> Result<Vec<PathBuf>> {
+    use crate::export::maps::views;
+    let out = dir.join("curves");
+    let mut paths = views::draw_curves(&dir.join("results.csv"), &plan.file.curves, &out)?;
+    if dir.join(super::poincare::POINCARE_CSV).is_file() {
+        paths.extend(views::draw_bifurcations(
+            dir,
+            &plan.file.bifurcations,
+            &out,
+        )?);
+    }
+    Ok(paths)
+}

@@ -156,6 +156,7 @@ pub fn run_sweep(
     let dir = &opts.out;
     let header = columns(plan);
     output::check_maps(&plan.file.maps, &header)?;
+    output::check_views(plan, &header)?;
     let (k, n) = opts.shard;
     let range = plan.shard(k, n)?;
     let chunks = plan.chunks(range.clone());
@@ -221,6 +222,7 @@ pub fn run_sweep(
                             &dir.join("maps"),
                             &output::resonance(plan),
                         )?;
+                        maps.extend(output::draw_views(plan, dir)?);
                     }
                     let engines = engines_used(&old.done);
                     let total_s = t0.elapsed().as_secs_f64() + plan_s;
@@ -321,6 +323,9 @@ pub fn run_sweep(
                 &sha[..12],
                 &r.sha256[..12.min(r.sha256.len())]
             )),
+            Some(r) if super::poincare::chunk_problem(&chunk_dir, name, &r.poincare_sha256).is_some() => {
+                super::poincare::chunk_problem(&chunk_dir, name, &r.poincare_sha256)
+            }
             Some(r) => match chunk_rows(&path, &header) {
                 Ok(Some(rows)) if rows == expect => {
                     done.push(r.clone());
@@ -368,7 +373,7 @@ pub fn run_sweep(
             bar.abandon();
             return Err(Error::Cancelled);
         }
-        let rows = match run_chunk(plan, c.clone(), engine, &mut tables, &ctl) {
+        let (rows, samples) = match run_chunk_full(plan, c.clone(), engine, &mut tables, &ctl) {
             Ok(r) => r,
             Err(e) => {
                 bar.abandon();
@@ -378,12 +383,14 @@ pub fn run_sweep(
         let name = chunk_name(c);
         let bytes = csv_bytes(&header, &rows)?;
         crate::io::write_atomic(&chunk_dir.join(&name), &bytes)?;
+        let poincare_sha256 = super::poincare::write_chunk(&chunk_dir, &name, plan, &samples)?;
         // Recorded after the file is in place: a kill in between leaves a chunk without a
         // record, which the next resume recomputes.
         manifest.done.push(ChunkRecord {
             sha256: sha256_hex(&bytes),
             backend: opts.backend.clone(),
             engine: engine_name.clone(),
+            poincare_sha256,
             ..ChunkRecord::expected(plan, c, &name)
         });
         manifest.done.sort_by_key(|r| r.units[0]);
@@ -405,6 +412,7 @@ pub fn run_sweep(
     let results = dir.join("results.csv");
     let paths: Vec<PathBuf> = names.iter().map(|n| chunk_dir.join(n)).collect();
     let rows = output::assemble(&paths, &results)?;
+    super::poincare::assemble(plan, &chunk_dir, &names, dir)?;
     if rows != manifest.rows {
         return Err(Error::Other(format!(
             "results.csv has {rows} rows, expected {}",
@@ -415,12 +423,14 @@ pub fn run_sweep(
     let write_s = tw.elapsed().as_secs_f64();
     let tm = Instant::now();
     let maps = if n == 1 {
-        output::draw_maps(
+        let mut maps = output::draw_maps(
             &results,
             &plan.file.maps,
             &dir.join("maps"),
             &output::resonance(plan),
-        )?
+        )?;
+        maps.extend(output::draw_views(plan, dir)?);
+        maps
     } else {
         vec![] // shards: the merge draws the maps
     };
@@ -610,6 +620,9 @@ pub struct ChunkRecord {
     pub backend: String,
     /// The engine, in words (precision, adapter).
     pub engine: String,
+    /// SHA-256 of the Poincaré chunk beside it ([`super::poincare`]).
+    #[serde(default)]
+    pub poincare_sha256: String,
 }
 
 impl ChunkRecord {
@@ -631,6 +644,7 @@ impl ChunkRecord {
             sha256: String::new(),
             backend: String::new(),
             engine: String::new(),
+            poincare_sha256: String::new(),
         }
     }
 }
@@ -790,6 +804,18 @@ pub fn run_chunk(
     tables: &mut Vec<NodeTable>,
     ctl: &Control,
 ) -> Result<Vec<Vec<String>>> {
+    run_chunk_full(plan, units, engine, tables, ctl).map(|(rows, _)| rows)
+}
+
+/// [`run_chunk`] with the chunk's Poincaré rows ([`super::poincare::rows`]) in the same order.
+pub fn run_chunk_full(
+    plan: &Plan,
+    units: Range<usize>,
+    engine: &mut dyn Engine,
+    tables: &mut Vec<NodeTable>,
+    ctl: &Control,
+) -> Result<(Vec<Vec<String>>, Vec<Vec<String>>)> {
+    let count = super::poincare::count(plan)?;
     let mut run =
         |lanes: Vec<LaneParams<f64>>, tables: &mut Vec<NodeTable>| -> Result<LanesAndStates> {
             let batch = Batch {
@@ -815,14 +841,19 @@ pub fn run_chunk(
             .map(|u| plan.lane(plan.unit(u).first_point))
             .collect();
         let (lanes, states) = run(lanes, tables)?;
-        return Ok(units
-            .zip(lanes.iter().zip(&states))
-            .map(|(u, (l, s))| output::row(plan, plan.unit(u).first_point, None, l, s))
-            .collect());
+        let mut rows = Vec::with_capacity(lanes.len());
+        let mut samples = Vec::new();
+        for (u, (l, s)) in units.zip(lanes.iter().zip(&states)) {
+            let p = plan.unit(u).first_point;
+            rows.push(output::row(plan, p, None, l, s));
+            samples.extend(super::poincare::rows(plan, count, p, None, l, s));
+        }
+        return Ok((rows, samples));
     }
     let us: Vec<_> = units.map(|u| plan.unit(u)).collect();
     let marches: Vec<Vec<usize>> = us.iter().map(|u| u.march()).collect();
     let mut rows: Vec<Vec<Vec<String>>> = vec![Vec::with_capacity(plan.speeds); us.len()];
+    let mut samples: Vec<Vec<Vec<Vec<String>>>> = vec![Vec::with_capacity(plan.speeds); us.len()];
     // Carried state per line: (x_d [µm], v [µm per mesh period], f_mesh [Hz]).
     let mut carry: Vec<Option<(f64, f64, f64)>> = vec![None; us.len()];
     for s in 0..plan.speeds {
@@ -843,6 +874,14 @@ pub fn run_chunk(
         let (lanes, states) = run(lanes, tables)?;
         for (i, (l, st)) in lanes.iter().zip(&states).enumerate() {
             rows[i].push(output::row(plan, marches[i][s], us[i].direction, l, st));
+            samples[i].push(super::poincare::rows(
+                plan,
+                count,
+                marches[i][s],
+                us[i].direction,
+                l,
+                st,
+            ));
             carry[i] = (st.status == status::OK && st.q.is_finite() && st.v.is_finite())
                 .then_some((st.q, st.v, fm[i]));
         }
@@ -850,9 +889,13 @@ pub fn run_chunk(
     for (i, u) in us.iter().enumerate() {
         if u.direction == Some(super::plan::Direction::Down) {
             rows[i].reverse();
+            samples[i].reverse();
         }
     }
-    Ok(rows.into_iter().flatten().collect())
+    Ok((
+        rows.into_iter().flatten().collect(),
+        samples.into_iter().flatten().flatten().collect(),
+    ))
 }
 
 /// What a run will cost, printed before it integrates (and by `--dry-run`).

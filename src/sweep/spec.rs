@@ -149,6 +149,10 @@ pub struct SweepFile {
     pub chunk_lanes: Option<usize>,
     /// The maps to draw.
     pub maps: Vec<MapSpec>,
+    /// The frequency-response curves to draw (`[[output.curve]]`).
+    pub curves: Vec<crate::export::maps::CurveSpec>,
+    /// The bifurcation diagrams to draw (`[[output.bifurcation]]`).
+    pub bifurcations: Vec<crate::export::maps::BifurcationSpec>,
     /// SHA-256 of the file's bytes (hex).
     pub input_sha256: String,
     /// The `--set` overrides applied.
@@ -477,8 +481,11 @@ impl SweepFile {
                 ));
             }
         }
+        let (curves, bifurcations) = crate::export::maps::views_spec::parse_views(output.as_ref())?;
         let maps = crate::export::maps::parse_output(output)?;
         Ok(Self {
+            curves,
+            bifurcations,
             path: path.into(),
             case_doc: doc,
             axes,

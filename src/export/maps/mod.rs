@@ -55,11 +55,14 @@ mod render;
 mod resonance;
 pub mod spec;
 mod table;
+pub mod views;
+pub mod views_spec;
 
 pub use labels::{column_info, column_label, ColumnInfo, ColumnKind};
 pub use resonance::{ResonanceInfo, SPEED_COLUMNS};
 pub use spec::{parse_filter, parse_output, ColorRange, MapSpec};
 pub use table::ResultsTable;
+pub use views_spec::{BifurcationSpec, CurveSpec, Reduce, SpeedAxis};
 
 use crate::error::{Error, Result};
 use crate::export::figure::{self, DrawResult, Figure, PlotFormat};

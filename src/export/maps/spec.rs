@@ -78,6 +78,8 @@ pub struct MapSpec {
     pub name: Option<String>,
     /// The colour scale of a numeric metric (default: the data's range).
     pub color_range: ColorRange,
+    /// How the rows of one cell are combined (default: a cell must hold one row).
+    pub reduce: Option<super::views_spec::Reduce>,
 }
 
 impl MapSpec {
@@ -153,6 +155,14 @@ struct OutputToml {
     /// `[[output.map]]` tables.
     #[serde(default)]
     map: Vec<toml::Value>,
+    /// `[[output.curve]]` tables ([`super::views_spec`] parses them).
+    #[serde(default)]
+    #[allow(dead_code)]
+    curve: Vec<toml::Value>,
+    /// `[[output.bifurcation]]` tables ([`super::views_spec`] parses them).
+    #[serde(default)]
+    #[allow(dead_code)]
+    bifurcation: Vec<toml::Value>,
 }
 
 /// One `[[output.map]]` table.
@@ -167,6 +177,7 @@ struct MapToml {
     name: Option<Column>,
     color_min: Option<Number>,
     color_max: Option<Number>,
+    reduce: Option<Column>,
 }
 
 /// Each form type's own rule, so that errors say what the key takes.
@@ -211,7 +222,7 @@ form_type!(
 );
 
 /// The keys of `[[output.map]]`, for messages.
-const MAP_KEYS: &str = "x, y, metric, where, name, color_min, color_max";
+const MAP_KEYS: &str = "x, y, metric, where, name, color_min, color_max, reduce";
 
 /// Parses the `[output]` table of a sweep file (absent: no maps) into the maps it asks for.
 /// Errors name the key: `output.map[1].colour`, `output.map[0].where.load_n_per_mm`.
@@ -222,11 +233,14 @@ pub fn parse_output(output: Option<toml::Value>) -> Result<Vec<MapSpec>> {
     let Some(table) = output.as_table() else {
         return Err(Error::input("output", &output, "must be a table"));
     };
-    if let Some((k, v)) = table.iter().find(|(k, _)| k.as_str() != "map") {
+    if let Some((k, v)) = table
+        .iter()
+        .find(|(k, _)| !["map", "curve", "bifurcation"].contains(&k.as_str()))
+    {
         return Err(Error::input(
             format!("output.{k}"),
             v,
-            "unknown output key (expected [[output.map]])",
+            "unknown output key (expected [[output.map]], [[output.curve]] or [[output.bifurcation]])",
         ));
     }
     if let Some(v) = table.get("map").filter(|v| !v.is_array()) {
@@ -265,6 +279,10 @@ fn map_from_toml(field: &str, value: toml::Value) -> Result<MapSpec> {
             min: m.color_min.map(|n| n.0),
             max: m.color_max.map(|n| n.0),
         },
+        reduce: m
+            .reduce
+            .map(|r| super::views_spec::Reduce::parse(&format!("{field}.reduce"), &r.0))
+            .transpose()?,
     };
     spec.color_range.check(field)?;
     Ok(spec)
@@ -358,6 +376,7 @@ mod tests {
                 "where" => "where = { a = 1 }\n".to_string(),
                 "color_min" => "color_min = 0\n".to_string(),
                 "color_max" => "color_max = 1\n".to_string(),
+                "reduce" => "reduce = \"max\"\n".to_string(),
                 k => format!("{k} = \"c\"\n"),
             })
             .collect();
