@@ -23,6 +23,8 @@ fn outputs(cli: &Cli) -> Vec<PathBuf> {
         Command::Sweep(a) => vec![a.out.clone()],
         Command::Merge(a) => vec![a.out.clone()],
         Command::Map(a) => vec![a.out.clone()],
+        Command::Curve(a) => vec![a.out.clone()],
+        Command::Bifurcation(a) => vec![a.out.clone()],
         Command::Simulate(a) => a.out.iter().cloned().collect(),
         Command::Stiffness(a) => a.table.iter().chain(&a.plot).cloned().collect(),
         Command::Bench(_) | Command::Devices(_) => vec![],

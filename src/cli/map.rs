@@ -20,6 +20,9 @@ pub struct Args {
     /// Keep only rows with COL = VALUE (repeatable); every other varying column must be fixed.
     #[arg(long = "where", value_name = "COL=VALUE")]
     pub filters: Vec<String>,
+    /// Combine the rows of a cell (every other varying swept column): max, min or mean.
+    #[arg(long, value_name = "max|min|mean")]
+    pub reduce: Option<String>,
     /// Output file: .png or .svg picture, or .csv matrix (rows y, columns x).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -38,6 +41,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         y: args.y,
         metric: args.metric,
         filters,
+        reduce: args
+            .reduce
+            .as_deref()
+            .map(|r| maps::Reduce::parse("--reduce", r))
+            .transpose()?,
         ..MapSpec::default()
     };
     if !args.results.is_file() {

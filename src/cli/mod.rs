@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod bench;
+pub mod curve;
 pub mod devices;
 pub mod map;
 pub mod merge;
@@ -33,6 +34,10 @@ pub enum Command {
     Sweep(sweep::Args),
     /// Re-draw a resonance map (PNG, SVG or CSV matrix) from a sweep's results.csv.
     Map(map::Args),
+    /// Draw a frequency-response curve (PNG, SVG or CSV) from a sweep's results.csv.
+    Curve(curve::Args),
+    /// Draw a bifurcation diagram (Poincaré samples vs speed) from a sweep directory.
+    Bifurcation(curve::BifArgs),
     /// List GPU adapters (backend, type, driver, limits) that `--backend gpu` can use.
     Devices(devices::Args),
     /// Merge the output directories of a sharded sweep into one results.csv, run.json and maps.
@@ -64,6 +69,8 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Simulate(a) => simulate::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Map(a) => done(map::run(a)),
+        Command::Curve(a) => done(curve::run(a)),
+        Command::Bifurcation(a) => done(curve::run_bifurcation(a)),
         Command::Merge(a) => done(merge::run(a)),
     }
 }

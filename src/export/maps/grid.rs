@@ -282,6 +282,10 @@ pub(super) struct Grid {
     pub nslots: usize,
     /// `first[((j * nx) + i) * nslots + slot]`: the first row of cell (x_i, y_j), or [`NONE`].
     first: Vec<usize>,
+    /// With `reduce`: every row of each cell and slot (same index as `first`).
+    all: Option<(super::views_spec::Reduce, Vec<Vec<usize>>)>,
+    /// With `reduce`: the swept columns that vary within some cell (the title names them).
+    pub reduced_over: Vec<usize>,
 }
 
 impl Grid {
@@ -305,14 +309,39 @@ impl Grid {
             ));
         }
         let nslots = if hysteresis { 2 } else { 1 };
+        let n = xs.len() * ys.len() * nslots;
         let mut grid = Grid {
-            first: vec![NONE; xs.len() * ys.len() * nslots],
+            first: vec![NONE; n],
+            all: spec.reduce.map(|r| (r, vec![Vec::new(); n])),
+            reduced_over: vec![],
             xs,
             ys,
             nslots,
         };
         let conflicts = grid.place(t, cols, selected, hysteresis);
-        check_conflicts(t, spec, &conflicts, selected, [cols.x, cols.y], hysteresis)?;
+        match &grid.all {
+            None => check_conflicts(t, spec, &conflicts, selected, [cols.x, cols.y], hysteresis)?,
+            Some((_, all)) => {
+                let mut except = vec![cols.x, cols.y];
+                if hysteresis {
+                    except.extend(cols.direction);
+                }
+                for (c, _) in &spec.filters {
+                    except.extend(t.index(c));
+                }
+                let swept: Vec<usize> = (0..t.columns().len())
+                    .filter(|c| !except.contains(c))
+                    .filter(|&c| {
+                        crate::sweep::columns::is_swept_input(t.name(c)) || t.name(c) == "direction"
+                    })
+                    .collect();
+                grid.reduced_over = super::views::varying_in_groups(
+                    t,
+                    &swept,
+                    all.iter().filter(|g| !g.is_empty()),
+                );
+            }
+        }
         Ok(grid)
     }
 
@@ -363,6 +392,9 @@ impl Grid {
                 continue;
             };
             let k = (j * nx + i) * self.nslots + s;
+            if let Some((_, all)) = &mut self.all {
+                all[k].push(r);
+            }
             if self.first[k] == NONE {
                 self.first[k] = r;
             } else if conflicts.len() < 10_000 {
@@ -403,6 +435,31 @@ impl Grid {
                 }
             }
         };
+        if let Some((reduce, all)) = &self.all {
+            // A cell's value is the reduction of its rows' values; a diverged row makes the
+            // whole cell diverged (a reduction over the rest would hide it).
+            let cell = |rows: &Vec<usize>| -> Raw {
+                if rows.is_empty() {
+                    return Raw::NoData;
+                }
+                let vals: Vec<Raw> = rows.iter().map(|&r| raw(r)).collect();
+                if vals.contains(&Raw::Diverged) {
+                    return Raw::Diverged;
+                }
+                let nums = vals.iter().filter_map(|v| match v {
+                    Raw::Num(x) => Some(*x),
+                    _ => None,
+                });
+                match reduce.apply(nums) {
+                    Some(v) => Raw::Num(v),
+                    None => vals[0].clone(),
+                }
+            };
+            return all
+                .chunks(self.nslots)
+                .map(|slots| combine(slots.iter().map(cell).collect()))
+                .collect();
+        }
         self.first
             .chunks(self.nslots)
             .map(|slots| combine(slots.iter().map(|&r| raw(r)).collect()))

@@ -199,6 +199,13 @@ impl MapData {
         }
         let grid = Grid::build(t, spec, &cols, &selected, metric.hysteresis)?;
         let categorical = grid::is_categorical(t, &cols, &metric);
+        if categorical && spec.reduce.is_some() {
+            return Err(Error::input(
+                "map.reduce",
+                &spec.metric,
+                "reduce needs a numeric metric (this one is drawn as categories)",
+            ));
+        }
         let raw = grid.values(t, cols.metric, &metric.name, categorical);
         let categories = match (categorical, metric.hysteresis) {
             (false, _) => Vec::new(),
@@ -217,11 +224,18 @@ impl MapData {
         let y = Axis::new(&spec.y, grid.ys.clone());
         let lines = resonance::resonance_lines(t, &grid, &x, &y, resonance);
         let metric_label = metric_label(&metric, categorical);
-        let title = format!(
+        let mut title = format!(
             "{metric_label} over {} × {}",
             labels::short_label(&spec.x),
             labels::short_label(&spec.y)
         );
+        if let (Some(r), false) = (spec.reduce, grid.reduced_over.is_empty()) {
+            title = format!(
+                "{}; {}",
+                title,
+                views::reduced_over_text(t, r, &grid.reduced_over, &selected)
+            );
+        }
         let subtitle = subtitle(spec, &grid, &cells, color, metric.hysteresis);
         Ok(MapData {
             x_label: column_label(&x.name),

@@ -409,14 +409,13 @@ impl ViewData {
         header.extend(["sample".to_string(), "dte_um".to_string()]);
         let lines = sets
             .into_iter()
-            .enumerate()
-            .map(|(i, (d, points))| Line {
+            .map(|(d, points)| Line {
                 label: if d.is_empty() {
                     "Poincaré samples".into()
                 } else {
                     format!("{d} sweep")
                 },
-                colour: if d == "down" { 1 } else { i.min(1) },
+                colour: usize::from(d == "down"),
                 direction: d,
                 iso: false,
                 points,
@@ -537,7 +536,11 @@ impl Figure for ViewData {
             .label_style((FONT_FAMILY, 14))
             .axis_desc_style((FONT_FAMILY, 16))
             .draw()?;
-        for l in &self.lines {
+        let mut order: Vec<&Line> = self.lines.iter().collect();
+        if self.scatter {
+            order.sort_by_key(|l| l.direction == "down"); // up first, down rings on top
+        }
+        for l in &order {
             let col = if l.iso { BLACK } else { categorical(l.colour) };
             let pts: Vec<(f64, f64)> = l
                 .points
@@ -576,11 +579,13 @@ impl Figure for ViewData {
         }
         // Legend panel.
         let font = (FONT_FAMILY, 14).into_font();
-        for (i, l) in self.lines.iter().enumerate() {
+        for (i, l) in order.iter().enumerate() {
             let y = 60 + 24 * i as i32;
             let col = if l.iso { BLACK } else { categorical(l.colour) };
-            if self.scatter {
-                legend.draw(&Circle::new((20, y), 4, col.filled()))?;
+            if self.scatter && l.direction == "down" {
+                legend.draw(&Circle::new((20, y), 4, col.stroke_width(1)))?;
+            } else if self.scatter {
+                legend.draw(&Circle::new((20, y), 2, col.filled()))?;
             } else if l.direction == "down" || l.iso {
                 for k in 0..3 {
                     legend.draw(&PathElement::new(
