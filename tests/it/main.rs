@@ -19,3 +19,4 @@ mod shard_merge;
 mod stiffness;
 mod sweep;
 mod views;
+mod views2;
