@@ -807,6 +807,9 @@ pub fn run_chunk(
     run_chunk_full(plan, units, engine, tables, ctl).map(|(rows, _)| rows)
 }
 
+/// A chunk's results rows and its Poincaré rows.
+pub type ChunkRows = (Vec<Vec<String>>, Vec<Vec<String>>);
+
 /// [`run_chunk`] with the chunk's Poincaré rows ([`super::poincare::rows`]) in the same order.
 pub fn run_chunk_full(
     plan: &Plan,
@@ -814,7 +817,7 @@ pub fn run_chunk_full(
     engine: &mut dyn Engine,
     tables: &mut Vec<NodeTable>,
     ctl: &Control,
-) -> Result<(Vec<Vec<String>>, Vec<Vec<String>>)> {
+) -> Result<ChunkRows> {
     let count = super::poincare::count(plan)?;
     let mut run =
         |lanes: Vec<LaneParams<f64>>, tables: &mut Vec<NodeTable>| -> Result<LanesAndStates> {

@@ -556,7 +556,7 @@ impl Figure for ViewData {
                 continue;
             }
             let down = l.direction == "down";
-            let style = col.stroke_width(if down { 2 } else { 2 });
+            let style = col.stroke_width(2);
             if down || l.iso {
                 chart.draw_series(DashedLineSeries::new(
                     pts.clone(),
