@@ -279,13 +279,14 @@ fn sibling(dir: &Path, tag: &str) -> PathBuf {
 fn is_ours(sub: Option<&str>, name: &str, is_dir: bool) -> bool {
     let tmp = name.ends_with(".tmp") || name.contains(".tmp.");
     match sub {
-        None if is_dir => matches!(name, "chunks" | "maps"),
+        None if is_dir => matches!(name, "chunks" | "maps" | "curves" | "poincare-chunks"),
         None => {
             tmp || matches!(
                 name,
                 "manifest.json"
                     | "run.json"
                     | "results.csv"
+                    | "poincare.csv"
                     | ".header.csv"
                     | LOCK_FILE
                     | gearsweep::sweep::lock::BREAK_FILE
@@ -293,6 +294,9 @@ fn is_ours(sub: Option<&str>, name: &str, is_dir: bool) -> bool {
         }
         Some(_) if is_dir => false,
         Some("chunks") => tmp || (name.starts_with("units-") && name.ends_with(".csv")),
+        Some("poincare-chunks") => {
+            tmp || (name.starts_with("poincare-units-") && name.ends_with(".csv"))
+        }
         Some(_) => tmp || [".png", ".svg", ".csv"].iter().any(|e| name.ends_with(e)),
     }
 }

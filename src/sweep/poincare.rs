@@ -4,7 +4,7 @@
 //! (0 = oldest), `dte_um`.
 //!
 //! It follows results.csv through a run: each results chunk `chunks/units-A-B.csv` has a
-//! poincare chunk `chunks/poincare-units-A-B.csv` beside it, written atomically after it and
+//! poincare chunk `poincare-chunks/poincare-units-A-B.csv`, written atomically after it and
 //! recorded in the chunk's manifest entry (`poincare_sha256`), so a resume reuses a chunk only
 //! when both files are the ones recorded; at the end the chunks are concatenated in order into
 //! `poincare.csv`; `merge` concatenates the shards' files in shard order. Rows are in results
@@ -19,6 +19,9 @@ use std::path::{Path, PathBuf};
 
 /// File name of the assembled samples in the output directory.
 pub const POINCARE_CSV: &str = "poincare.csv";
+/// Directory of the poincare chunks in the output directory (beside `chunks/`, which holds
+/// only results chunks); removed with `chunks/` once the run is complete.
+pub const CHUNK_DIR: &str = "poincare-chunks";
 
 /// The columns of poincare.csv for `plan`.
 pub fn header(plan: &Plan) -> Vec<String> {
@@ -70,25 +73,22 @@ pub fn chunk_name(results_chunk: &str) -> String {
 }
 
 /// Writes the poincare chunk of `results_chunk` atomically; returns its SHA-256 (hex).
+/// `dir` is the run's output directory.
 pub fn write_chunk(
-    chunk_dir: &Path,
+    dir: &Path,
     results_chunk: &str,
     plan: &Plan,
     rows: &[Vec<String>],
 ) -> Result<String> {
     let bytes = super::output::csv_bytes(&header(plan), rows)?;
-    crate::io::write_atomic(&chunk_dir.join(chunk_name(results_chunk)), &bytes)?;
+    crate::io::write_atomic(&dir.join(CHUNK_DIR).join(chunk_name(results_chunk)), &bytes)?;
     Ok(sha256_hex(&bytes))
 }
 
 /// Why the poincare chunk recorded beside `results_chunk` cannot be reused (missing, or not the
 /// file whose SHA-256 the manifest recorded); `None` when it can.
-pub fn chunk_problem(
-    chunk_dir: &Path,
-    results_chunk: &str,
-    recorded_sha256: &str,
-) -> Option<String> {
-    let p = chunk_dir.join(chunk_name(results_chunk));
+pub fn chunk_problem(dir: &Path, results_chunk: &str, recorded_sha256: &str) -> Option<String> {
+    let p = dir.join(CHUNK_DIR).join(chunk_name(results_chunk));
     match std::fs::read(&p) {
         Err(_) => Some(format!("its Poincaré chunk {} is missing", p.display())),
         Ok(_) if recorded_sha256.is_empty() => {
@@ -104,12 +104,7 @@ pub fn chunk_problem(
 
 /// Concatenates the poincare chunks of `results_chunks` (in order) into `DIR/poincare.csv`
 /// (the header alone when there are none).
-pub fn assemble(
-    plan: &Plan,
-    chunk_dir: &Path,
-    results_chunks: &[String],
-    dir: &Path,
-) -> Result<usize> {
+pub fn assemble(plan: &Plan, results_chunks: &[String], dir: &Path) -> Result<usize> {
     if results_chunks.is_empty() {
         let bytes = super::output::csv_bytes(&header(plan), &[])?;
         crate::io::write_atomic(&dir.join(POINCARE_CSV), &bytes)?;
@@ -117,9 +112,14 @@ pub fn assemble(
     }
     let parts: Vec<PathBuf> = results_chunks
         .iter()
-        .map(|n| chunk_dir.join(chunk_name(n)))
+        .map(|n| dir.join(CHUNK_DIR).join(chunk_name(n)))
         .collect();
     super::output::assemble(&parts, &dir.join(POINCARE_CSV))
+}
+
+/// Removes the poincare chunks of `dir` (a finished run, or a directory without a manifest).
+pub fn remove_chunks(dir: &Path) {
+    let _ = std::fs::remove_dir_all(dir.join(CHUNK_DIR));
 }
 
 /// Joins the shards' poincare.csv (in shard order) into `out/poincare.csv`. Shards written by a

@@ -288,6 +288,7 @@ pub fn run_sweep(
             if stale.exists() {
                 std::fs::remove_dir_all(&stale).map_err(|e| Error::io(&stale, e))?;
             }
+            super::poincare::remove_chunks(dir);
         }
     }
     let chunk_dir = dir.join(CHUNK_DIR);
@@ -323,8 +324,8 @@ pub fn run_sweep(
                 &sha[..12],
                 &r.sha256[..12.min(r.sha256.len())]
             )),
-            Some(r) if super::poincare::chunk_problem(&chunk_dir, name, &r.poincare_sha256).is_some() => {
-                super::poincare::chunk_problem(&chunk_dir, name, &r.poincare_sha256)
+            Some(r) if super::poincare::chunk_problem(dir, name, &r.poincare_sha256).is_some() => {
+                super::poincare::chunk_problem(dir, name, &r.poincare_sha256)
             }
             Some(r) => match chunk_rows(&path, &header) {
                 Ok(Some(rows)) if rows == expect => {
@@ -383,7 +384,7 @@ pub fn run_sweep(
         let name = chunk_name(c);
         let bytes = csv_bytes(&header, &rows)?;
         crate::io::write_atomic(&chunk_dir.join(&name), &bytes)?;
-        let poincare_sha256 = super::poincare::write_chunk(&chunk_dir, &name, plan, &samples)?;
+        let poincare_sha256 = super::poincare::write_chunk(dir, &name, plan, &samples)?;
         // Recorded after the file is in place: a kill in between leaves a chunk without a
         // record, which the next resume recomputes.
         manifest.done.push(ChunkRecord {
@@ -412,7 +413,7 @@ pub fn run_sweep(
     let results = dir.join("results.csv");
     let paths: Vec<PathBuf> = names.iter().map(|n| chunk_dir.join(n)).collect();
     let rows = output::assemble(&paths, &results)?;
-    super::poincare::assemble(plan, &chunk_dir, &names, dir)?;
+    super::poincare::assemble(plan, &names, dir)?;
     if rows != manifest.rows {
         return Err(Error::Other(format!(
             "results.csv has {rows} rows, expected {}",
@@ -470,6 +471,7 @@ pub fn run_sweep(
     // results.csv holds every row now: drop the chunk files (a kill before this line leaves
     // them, and --resume then just re-assembles).
     let _ = std::fs::remove_dir_all(&chunk_dir);
+    super::poincare::remove_chunks(dir);
     Ok(RunSummary {
         results,
         rows,

@@ -547,7 +547,13 @@ fn force_replaces_a_run_of_gearsweeps_files_and_a_changed_plan_gets_the_resume_c
     assert_eq!(names(d.path()), ["main"]);
     assert_eq!(
         names(&out),
-        ["manifest.json", "maps", "results.csv", "run.json"]
+        [
+            "manifest.json",
+            "maps",
+            "poincare.csv",
+            "results.csv",
+            "run.json"
+        ]
     );
     // --force onto another sweep's run (another --set).
     let o = sweep(

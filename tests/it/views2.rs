@@ -98,7 +98,7 @@ fn poincare_csv_is_resumable_merged_and_drawn() {
     let cut = d.path().join("cut");
     let o = sweep(&file, &cut, &["--stop-after-chunks", "1"]);
     assert!(!o.status.success());
-    let chunks: Vec<String> = std::fs::read_dir(cut.join("chunks"))
+    let chunks: Vec<String> = std::fs::read_dir(cut.join("poincare-chunks"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
@@ -122,13 +122,17 @@ fn poincare_csv_is_resumable_merged_and_drawn() {
             "{f} differs after resume"
         );
     }
+    assert!(
+        !cut.join("poincare-chunks").exists(),
+        "removed once complete"
+    );
 
     // A changed poincare chunk is not reused.
     let cut2 = d.path().join("cut2");
     assert!(!sweep(&file, &cut2, &["--stop-after-chunks", "1"])
         .status
         .success());
-    let pc = std::fs::read_dir(cut2.join("chunks"))
+    let pc = std::fs::read_dir(cut2.join("poincare-chunks"))
         .unwrap()
         .map(|e| e.unwrap().path())
         .find(|p| {
