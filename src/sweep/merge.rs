@@ -537,14 +537,17 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
             results.display()
         )));
     }
+    let dirs: Vec<&Path> = shards.iter().map(|s| s.dir.as_path()).collect();
+    super::poincare::merge_shards(&plan, &dirs, &opts.out)?;
     let write_s = tw.elapsed().as_secs_f64();
     let tm = Instant::now();
-    let maps = output::draw_maps(
+    let mut maps = output::draw_maps(
         &results,
         &plan.file.maps,
         &opts.out.join("maps"),
         &output::resonance(&plan),
     )?;
+    maps.extend(output::draw_views(&plan, &opts.out)?);
     let maps_s = tm.elapsed().as_secs_f64();
     let results = if opts.format.parquet() {
         let pq = opts.out.join(super::parquet::RESULTS_PARQUET);

@@ -13,6 +13,7 @@ pub mod merge;
 pub mod output;
 pub mod parquet;
 pub mod plan;
+pub mod poincare;
 pub mod run;
 pub mod shard;
 pub mod spec;

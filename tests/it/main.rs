@@ -20,3 +20,4 @@ mod shard_merge;
 mod stiffness;
 mod sweep;
 mod views;
+mod views2;
