@@ -242,6 +242,28 @@ pub fn order_phasors<T: Real>(c: T, s: T) -> [T; FOURIER_SUMS] {
     [c, s, c1, s1, c2, s2, c3, s3, c4, s4]
 }
 
+/// Steps buffered between two folds of the Fourier sums on the CPU.
+const FOURIER_BATCH: usize = 32;
+
+/// Adds the buffered steps' x_d − shift times the order phasors to the cycle's Fourier sums,
+/// step by step in order (the same additions, in the same order, as one step at a time).
+#[inline(always)]
+fn fourier_flush<T: Real, const W: usize>(
+    cyc_f: &mut [[T; W]; FOURIER_SUMS],
+    x: &[[T; W]; FOURIER_BATCH],
+    cs: &[[T; 2]; FOURIER_BATCH],
+    n: usize,
+) {
+    for s in 0..n {
+        let z = order_phasors(cs[s][0], cs[s][1]);
+        for i in 0..FOURIER_SUMS {
+            for l in 0..W {
+                cyc_f[i][l] += x[s][l] * z[i];
+            }
+        }
+    }
+}
+
 /// End of a mesh cycle inside the record window (shader `end_cycle`): fold the cycle sums into
 /// the totals and take a Poincaré sample.
 #[inline(always)]
@@ -407,6 +429,9 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
     // Structure of arrays (sum i of every lane contiguous), so the per-step sums vectorise.
     let mut cyc_f: [[T; W]; FOURIER_SUMS] =
         std::array::from_fn(|i| std::array::from_fn(|l| lanes[l].cyc_fourier[i]));
+    let mut fb_x = [[T::ZERO; W]; FOURIER_BATCH];
+    let mut fb_cs = [[T::ZERO; 2]; FOURIER_BATCH];
+    let mut nb = 0;
     let mut f_now = tooth_force::<T, S, W>(&q, node(table, 2 * ph as usize), &p);
     while k < k_end {
         let seg = (k_end - k).min(m - ph);
@@ -416,11 +441,14 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
             ph += 1;
             let (f, st) = observe::<T, S, W>(&q, nodes[2], &p);
             f_now = f;
-            let z = order_phasors(nodes[2][NODE_TRIG], nodes[1][NODE_TRIG]);
-            for i in 0..FOURIER_SUMS {
-                for l in 0..W {
-                    cyc_f[i][l] += (q[l] - shift[l]) * z[i];
-                }
+            // The Fourier sums are folded in batches (`fourier_flush`), outside this loop:
+            // their 10·W accumulators would not fit the registers beside the RK4 state.
+            fb_x[nb] = std::array::from_fn(|l| q[l] - shift[l]);
+            fb_cs[nb] = [nodes[2][NODE_TRIG], nodes[1][NODE_TRIG]];
+            nb += 1;
+            if nb == FOURIER_BATCH {
+                fourier_flush(&mut cyc_f, &fb_x, &fb_cs, nb);
+                nb = 0;
             }
             for l in 0..W {
                 let x = q[l] - shift[l];
@@ -439,6 +467,8 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
             }
         }
         k += seg;
+        fourier_flush(&mut cyc_f, &fb_x, &fb_cs, nb);
+        nb = 0;
         if ph == m {
             ph = 0;
             end_cycles(lanes, &q, &mut cyc_sum, &mut cyc_sumsq, &mut cyc_f);
