@@ -2,11 +2,12 @@
 
 use gearsweep::error::Error;
 use gearsweep::export::dte_plot::{self, DtePoint};
+use gearsweep::export::spectrum_plot;
 use gearsweep::integrators::backend::{open_engine, Backend};
 use gearsweep::integrators::cpu::{trajectory, Sample};
 use gearsweep::integrators::Control;
 use gearsweep::model::{Case, CaseFile, Metrics};
-use gearsweep::report::{normal_load, simulate_report, state_name, SimulateReport};
+use gearsweep::report::{normal_load, simulate_report, spectrum, state_name, SimulateReport};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -18,7 +19,8 @@ pub struct Args {
     /// Print exactly one JSON object with the metrics on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Write timeseries.csv, metrics.json and dte.png into this directory.
+    /// Write timeseries.csv, metrics.json, dte.png, spectrum.csv (FFT of x_d over the record
+    /// window, amplitude against mesh order) and spectrum.png into this directory.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Override an input value, e.g. `--set operating.backlash_um=40`.
@@ -65,7 +67,7 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         print!("{}", summary(&case, &m, &note));
         if let Some(dir) = &args.out {
             println!(
-                "wrote {}/{{timeseries.csv, metrics.json, dte.png}}",
+                "wrote {}/{{timeseries.csv, metrics.json, dte.png, spectrum.csv, spectrum.png}}",
                 dir.display()
             );
         }
@@ -92,7 +94,7 @@ fn refuse_sweep_dir(dir: &std::path::Path) -> gearsweep::Result<()> {
                 "--out",
                 dir.display(),
                 format!(
-                    "{} holds a sweep run ({}): simulate writes timeseries.csv, metrics.json and dte.png, which must not mix with a sweep's files; choose another directory",
+                    "{} holds a sweep run ({}): simulate writes timeseries.csv, metrics.json, dte.png, spectrum.csv and spectrum.png, which must not mix with a sweep's files; choose another directory",
                     d.display(),
                     gearsweep::sweep::output::MARKERS
                         .iter()
@@ -234,5 +236,13 @@ fn write_outputs(
         case.point.backlash_um
     );
     dte_plot::draw(&dir.join("dte.png"), &title, &pts, case.point.backlash_um)?;
+    let sp = spectrum(case);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["mesh_order", "frequency_hz", "amplitude_um"])?;
+    for ((o, f), a) in sp.order.iter().zip(&sp.frequency_hz).zip(&sp.amplitude_um) {
+        w.write_record([format!("{o}"), format!("{f:.6}"), format!("{a:e}")])?;
+    }
+    gearsweep::io::write_atomic(&dir.join("spectrum.csv"), &w.into_inner()?)?;
+    spectrum_plot::draw(&dir.join("spectrum.png"), &title, &sp, false)?;
     Ok(())
 }

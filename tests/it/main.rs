@@ -21,3 +21,4 @@ mod stiffness;
 mod sweep;
 mod views;
 mod views2;
+mod views3;
