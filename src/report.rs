@@ -296,28 +296,82 @@ pub struct TimeSeries {
     pub contact: Vec<u32>,
 }
 
+/// The part of the run a time series covers (`simulate --window`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Window {
+    /// The record window (the metrics' steps).
+    Record,
+    /// The transient, from t = 0 to the record start.
+    Transient,
+    /// The whole run.
+    #[default]
+    All,
+}
+
+impl Window {
+    /// The window's \[first, last\] global step indices.
+    pub fn steps(self, sched: &crate::model::Schedule) -> (u64, u64) {
+        let (begin, total) = (sched.record_begin() as u64, sched.total_steps());
+        match self {
+            Window::Record => (begin, total),
+            Window::Transient => (0, begin),
+            Window::All => (0, total),
+        }
+    }
+}
+
+fn default_every(case: &Case) -> u32 {
+    let omega = case.point.speed_ratio(&case.pair);
+    ((case.schedule.steps_per_mesh as f64 * omega / 16.0).floor() as u32).max(1)
+}
+
 /// The first `cycles` mesh cycles (0: the whole run), every `every`-th step (default: ≥ 16
-/// samples per natural period).
+/// samples per natural period). The Python binding's series; `simulate --out` uses
+/// [`timeseries_window`].
 pub fn timeseries(case: &Case, every: Option<u32>, cycles: u32) -> TimeSeries {
+    let total = case.schedule.total_steps();
+    let last = match cycles {
+        0 => total,
+        c => total.min(c as u64 * case.schedule.steps_per_mesh as u64),
+    };
+    timeseries_steps(case, every.unwrap_or_else(|| default_every(case)), 0, last)
+}
+
+/// The last `cycles` mesh cycles of `window` (0: all of it), every `every`-th step from its
+/// first (default: ≥ 16 samples per natural period); the first sample is the window's (or the
+/// last `cycles`') start, e.g. the record start for [`Window::Record`].
+pub fn timeseries_window(
+    case: &Case,
+    every: Option<u32>,
+    window: Window,
+    cycles: u32,
+) -> TimeSeries {
+    let (a, b) = window.steps(&case.schedule);
+    let first = match cycles {
+        0 => a,
+        c => a.max(b.saturating_sub(c as u64 * case.schedule.steps_per_mesh as u64)),
+    };
+    timeseries_steps(case, every.unwrap_or_else(|| default_every(case)), first, b)
+}
+
+/// The samples at global steps first, first + every, … ≤ last.
+fn timeseries_steps(case: &Case, every: u32, first: u64, last: u64) -> TimeSeries {
     let sched = case.schedule;
     let f_mesh = case.point.mesh_frequency_hz(&case.pair);
-    let omega = case.point.speed_ratio(&case.pair);
-    let every = every
-        .unwrap_or_else(|| ((sched.steps_per_mesh as f64 * omega / 16.0).floor() as u32).max(1));
+    let every = every.max(1) as u64;
     let mut samples: Vec<Sample> = Vec::new();
-    let steps = match cycles {
-        0 => sched.total_steps(),
-        c => sched
-            .total_steps()
-            .min(c as u64 * sched.steps_per_mesh as u64),
-    };
     trajectory(
         &case.lane(),
         &case.nodes.data,
         sched.steps_per_mesh,
-        steps as u32,
-        every,
-        |s| samples.push(s),
+        last as u32,
+        1,
+        |s| {
+            let k = s.step as u64;
+            if k >= first && (k - first) % every == 0 {
+                samples.push(s);
+            }
+        },
     );
     let km = case.pair.mean_stiffness_n_per_m;
     let mut ts = TimeSeries::default();

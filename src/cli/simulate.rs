@@ -4,10 +4,11 @@ use gearsweep::error::Error;
 use gearsweep::export::dte_plot::{self, DtePoint};
 use gearsweep::export::spectrum_plot;
 use gearsweep::integrators::backend::{open_engine, Backend};
-use gearsweep::integrators::cpu::{trajectory, Sample};
 use gearsweep::integrators::Control;
 use gearsweep::model::{Case, CaseFile, Metrics};
-use gearsweep::report::{normal_load, simulate_report, spectrum, state_name, SimulateReport};
+use gearsweep::report::{
+    normal_load, simulate_report, spectrum, state_name, timeseries_window, SimulateReport, Window,
+};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -35,8 +36,12 @@ pub struct Args {
     /// Time-series decimation: keep every N-th step (default: ≥ 16 samples per natural period).
     #[arg(long)]
     pub every: Option<u32>,
-    /// Mesh cycles from t = 0 covered by timeseries.csv and dte.png (0: the whole run). The
-    /// metrics always cover the record window.
+    /// Part of the run in timeseries.csv and dte.png: record (the metrics' window), transient
+    /// (t = 0 to the record start) or all (the whole run).
+    #[arg(long, value_enum, default_value_t = Window::All)]
+    pub window: Window,
+    /// Mesh cycles covered by timeseries.csv and dte.png: the last N cycles of `--window` (0:
+    /// all of it). The metrics and spectrum always cover the record window.
     #[arg(long, default_value_t = 10)]
     pub timeseries_cycles: u32,
 }
@@ -59,7 +64,14 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         eprintln!("warning: {w}");
     }
     if let Some(dir) = &args.out {
-        write_outputs(&case, dir, args.every, args.timeseries_cycles, &report)?;
+        write_outputs(
+            &case,
+            dir,
+            args.every,
+            args.window,
+            args.timeseries_cycles,
+            &report,
+        )?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -165,31 +177,12 @@ fn write_outputs(
     case: &Case,
     dir: &std::path::Path,
     every: Option<u32>,
+    window: Window,
     cycles: u32,
     report: &SimulateReport,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let sched = case.schedule;
-    let f_mesh = case.point.mesh_frequency_hz(&case.pair);
-    let omega = case.point.speed_ratio(&case.pair);
-    let every = every
-        .unwrap_or_else(|| ((sched.steps_per_mesh as f64 * omega / 16.0).floor() as u32).max(1));
-    let mut samples: Vec<Sample> = Vec::new();
-    let steps = match cycles {
-        0 => sched.total_steps(),
-        c => sched
-            .total_steps()
-            .min(c as u64 * sched.steps_per_mesh as u64),
-    };
-    trajectory(
-        &case.lane(),
-        &case.nodes.data,
-        sched.steps_per_mesh,
-        steps as u32,
-        every,
-        |s| samples.push(s),
-    );
-    let km = case.pair.mean_stiffness_n_per_m;
+    let ts = timeseries_window(case, every, window, cycles);
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
         "time_s",
@@ -200,23 +193,22 @@ fn write_outputs(
         "mesh_stiffness_n_per_um",
         "contact_state",
     ])?;
-    let mut pts = Vec::with_capacity(samples.len());
-    for s in &samples {
-        let t = s.step as f64 / (sched.steps_per_mesh as f64 * f_mesh);
-        let phase = (s.step % sched.steps_per_mesh) as f64 / sched.steps_per_mesh as f64;
+    let mut pts = Vec::with_capacity(ts.time_s.len());
+    for i in 0..ts.time_s.len() {
+        let t = ts.time_s[i];
         w.write_record([
             format!("{t:.9e}"),
-            format!("{phase:.6}"),
-            format!("{:.6}", s.q),
-            format!("{:.6}", s.v * f_mesh * 1e-3),
-            format!("{:.6}", s.force * km * 1e-6),
-            format!("{:.6}", s.stiffness * km * 1e-6),
-            state_name(s.contact).to_string(),
+            format!("{:.6}", ts.mesh_phase[i]),
+            format!("{:.6}", ts.dte_um[i]),
+            format!("{:.6}", ts.dte_velocity_mm_s[i]),
+            format!("{:.6}", ts.tooth_force_n[i]),
+            format!("{:.6}", ts.mesh_stiffness_n_per_um[i]),
+            state_name(ts.contact[i]).to_string(),
         ])?;
         pts.push(DtePoint {
             t_ms: t * 1e3,
-            dte_um: s.q,
-            contact: s.contact,
+            dte_um: ts.dte_um[i],
+            contact: ts.contact[i],
         });
     }
     gearsweep::io::write_atomic(&dir.join("timeseries.csv"), &w.into_inner()?)?;

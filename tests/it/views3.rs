@@ -145,3 +145,76 @@ fn spectrum_matches_the_device_metrics_with_impacts() {
         assert!((s - d).abs() <= 1e-6 * d, "{key}: {s} vs {d}");
     }
 }
+
+/// time_s of timeseries.csv.
+fn times(out: &Path) -> Vec<f64> {
+    let mut r = csv::Reader::from_path(out.join("timeseries.csv")).unwrap();
+    r.records()
+        .map(|x| x.unwrap()[0].parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn the_time_series_window_is_chosen_and_counted_from_its_end() {
+    // f_n = 4000 Hz, Ω = 0.8: f_mesh = 3200 Hz; 300 transient + 20 record cycles.
+    let f_mesh = 3200.0;
+    let (t_rec, t_end) = (300.0 / f_mesh, 320.0 / f_mesh);
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-9 * b.max(1e-3);
+    let dir = tempfile::tempdir().unwrap();
+    for (extra, first, last) in [
+        (
+            vec!["--window", "record", "--timeseries-cycles", "0"],
+            t_rec,
+            t_end,
+        ),
+        (
+            vec!["--window", "record", "--timeseries-cycles", "5"],
+            315.0 / f_mesh,
+            t_end,
+        ),
+        (
+            vec!["--window", "transient", "--timeseries-cycles", "0"],
+            0.0,
+            t_rec,
+        ),
+        (
+            vec!["--window", "transient", "--timeseries-cycles", "3"],
+            297.0 / f_mesh,
+            t_rec,
+        ),
+        // The default: the last 10 cycles of the whole run.
+        (vec![], 310.0 / f_mesh, t_end),
+        (
+            vec!["--window", "all", "--timeseries-cycles", "0"],
+            0.0,
+            t_end,
+        ),
+        // More cycles than the window has: all of it.
+        (
+            vec!["--window", "record", "--timeseries-cycles", "50"],
+            t_rec,
+            t_end,
+        ),
+    ] {
+        let sub = dir.path().join(extra.join("_"));
+        std::fs::create_dir_all(&sub).unwrap();
+        let out = simulate(&sub, LINEAR, &extra);
+        let t = times(&out);
+        println!(
+            "{extra:?}: {} rows, {:.6e} … {:.6e} s",
+            t.len(),
+            t[0],
+            t[t.len() - 1]
+        );
+        assert!(close(t[0], first), "{extra:?}: first {} vs {first}", t[0]);
+        // The last sample: the window end, or the last decimated step before it.
+        let l = t[t.len() - 1];
+        assert!(
+            l <= last + 1e-12 && l > last - 0.1 / f_mesh,
+            "{extra:?}: last {l}"
+        );
+        assert!(out.join("dte.png").is_file());
+    }
+    let bad = gearsweep(&["simulate", "x.toml", "--window", "middle"]);
+    assert_eq!(bad.status.code(), Some(2));
+}
