@@ -299,6 +299,7 @@ fn is_ours(sub: Option<&str>, name: &str, is_dir: bool) -> bool {
                     | "results.csv"
                     | "results.parquet"
                     | "poincare.csv"
+                    | "poincare.parquet"
                     | ".header.csv"
                     | LOCK_FILE
                     | gearsweep::sweep::lock::BREAK_FILE

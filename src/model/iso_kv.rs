@@ -220,7 +220,8 @@ impl IsoPair {
         Ok(IsoPair {
             z1: s.teeth[0] as f64,
             single_stiffness: st.single_stiffness_n_per_mm_um,
-            eps_gamma: geom.contact_ratio,
+            // ε_γ = ε_α + ε_β chooses the C_v coefficients (= ε_α for spur pairs).
+            eps_gamma: geom.total_contact_ratio,
             m_red_kg_per_mm: m_red,
             cos_alpha_t: cos_at,
             face_width_mm: s.face_width_mm,

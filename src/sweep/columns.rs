@@ -72,14 +72,32 @@ pub const STATIC_TE_MEAN: ColumnInfo = ColumnInfo {
           a `[modification]` only)",
 };
 
-/// The run's own columns (neither a swept key nor a metric).
-pub const RUN_COLUMNS: [ColumnInfo; 6] = [
+/// `sample` of `poincare.csv`: the Poincaré sample's index, 0 = oldest.
+pub const POINCARE_SAMPLE: ColumnInfo = ColumnInfo {
+    name: "sample",
+    label: "Poincaré sample (0 = oldest)",
+    kind: ColumnKind::Integer,
+    doc: "index of a lane's Poincaré sample in poincare.csv, oldest first",
+};
+
+/// `dte_um` of `poincare.csv`: x_d at mesh phase 0.
+pub const POINCARE_DTE: ColumnInfo = ColumnInfo {
+    name: "dte_um",
+    label: "DTE x_d at mesh phase 0 [µm]",
+    kind: ColumnKind::Number,
+    doc: "x_d at the start of a mesh cycle of the record window (poincare.csv)",
+};
+
+/// The run's own columns (neither a swept key nor a metric), those of poincare.csv included.
+pub const RUN_COLUMNS: [ColumnInfo; 8] = [
     POINT_ID,
     DIRECTION,
     START_DTE,
     START_VELOCITY,
     STATIC_TE_PP,
     STATIC_TE_MEAN,
+    POINCARE_SAMPLE,
+    POINCARE_DTE,
 ];
 
 /// `stiffness_ripple`: a structural per-pair quantity of the point's pair (its reference

@@ -19,6 +19,8 @@ use std::path::{Path, PathBuf};
 
 /// File name of the assembled samples in the output directory.
 pub const POINCARE_CSV: &str = "poincare.csv";
+/// `poincare.parquet`: the same rows, typed, with `--format parquet|both`.
+pub const POINCARE_PARQUET: &str = "poincare.parquet";
 /// Directory of the poincare chunks in the output directory (beside `chunks/`, which holds
 /// only results chunks); removed with `chunks/` once the run is complete.
 pub const CHUNK_DIR: &str = "poincare-chunks";

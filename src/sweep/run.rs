@@ -559,6 +559,11 @@ fn finish_run(
     let (_, diverged) = count_rows(&results)?;
     if opts.format.parquet() {
         super::parquet::write_from_csv(&results, &dir.join(super::parquet::RESULTS_PARQUET))?;
+        // The Poincaré samples too (poincare.csv stays: the bifurcation diagrams read it).
+        let pc = dir.join(super::poincare::POINCARE_CSV);
+        if pc.is_file() {
+            super::parquet::write_from_csv(&pc, &dir.join(super::poincare::POINCARE_PARQUET))?;
+        }
     }
     let write_s = tw.elapsed().as_secs_f64();
     let tm = Instant::now();

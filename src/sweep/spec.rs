@@ -500,6 +500,10 @@ impl SweepFile {
 
 /// `pair.profile_shift` and `pair.profile_shift[0]` set the same input.
 fn overlaps(a: &str, b: &str) -> bool {
+    // Two different elements (`x[0]`, `x[1]`) are two inputs: a pinion × wheel grid.
+    if a.contains('[') && b.contains('[') {
+        return a == b;
+    }
     let strip = |p: &str| p.split('[').next().unwrap_or(p).to_string();
     strip(a) == strip(b)
 }

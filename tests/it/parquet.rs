@@ -39,6 +39,23 @@ fn format_both_writes_typed_columns_equal_to_the_csv() {
         Some(Values::I64(v)) => assert_eq!(v, &(0..20).map(Some).collect::<Vec<_>>()),
         _ => unreachable!(),
     }
+    // poincare.parquet: the same rows as poincare.csv, typed (sample an integer, dte_um a
+    // number).
+    let pcsv = read(&out.join("poincare.csv"));
+    let p = parquet::read(&out.join("poincare.parquet")).unwrap();
+    assert!(p.rows > 0);
+    assert_eq!(
+        String::from_utf8(p.csv_bytes().unwrap()).unwrap(),
+        String::from_utf8(pcsv).unwrap()
+    );
+    assert!(
+        matches!(p.get("sample"), Some(Values::I64(_))),
+        "{:?} {:?}",
+        gearsweep::sweep::columns::lookup("sample"),
+        p.get("sample")
+            .map(|v| format!("{v:?}").chars().take(80).collect::<String>())
+    );
+    assert!(matches!(p.get("dte_um"), Some(Values::F64(_))));
 }
 
 #[test]

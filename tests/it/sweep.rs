@@ -668,3 +668,33 @@ fn resuming_a_finished_run_checks_its_results() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// `"pair.profile_shift[0]"` and `"pair.profile_shift[1]"` are two inputs: a pinion × wheel
+/// grid, each point's pair built with both values (distinct geometries, distinct centre
+/// distances).
+#[test]
+fn pinion_and_wheel_elements_are_two_axes() {
+    let text = std::fs::read_to_string(fixture("small.toml")).unwrap();
+    let text = text.replace(
+        "backlash_um = [5, 20]\nload_n_per_mm = [10, 50]\n",
+        "\"pair.profile_shift[0]\" = [0.7, 0.8]\n\"pair.profile_shift[1]\" = [-0.6, -0.66]\n",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("s.toml");
+    std::fs::write(&f, text).unwrap();
+    let plan = Plan::new(SweepFile::load(&f, &[]).unwrap()).unwrap();
+    assert_eq!(plan.combos.len(), 4, "2 pinion × 2 wheel shifts");
+    let mut shifts: Vec<[f64; 2]> = plan
+        .combos
+        .iter()
+        .map(|c| c.pair.geometry.spec.profile_shift)
+        .collect();
+    shifts.dedup();
+    assert_eq!(shifts.len(), 4, "{shifts:?}");
+    let aw: Vec<f64> = plan
+        .combos
+        .iter()
+        .map(|c| c.pair.geometry.center_distance_m)
+        .collect();
+    assert!(aw.windows(2).all(|w| w[0] != w[1]), "{aw:?}");
+}
