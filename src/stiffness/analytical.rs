@@ -367,27 +367,9 @@ impl AnalyticalModel {
 
     /// The sampled cycle: phases i/N, slot j in contact at s = (φ + j)·p_b from A while s < AE.
     pub fn table(&self, samples: usize) -> Result<MeshStiffnessTable> {
-        if samples < 2 {
-            return Err(Error::input(
-                "samples",
-                samples,
-                "a stiffness table needs at least 2 samples",
-            ));
-        }
-        let n = samples;
-        let mut t = MeshStiffnessTable {
-            phase: Vec::with_capacity(n),
-            position_m: Vec::with_capacity(n),
-            pair_n_per_m: Vec::with_capacity(n),
-        };
-        for i in 0..n {
-            let phase = i as f64 / n as f64;
-            t.phase.push(phase);
-            t.position_m.push(self.t1a + phase * self.base_pitch);
-            t.pair_n_per_m.push(self.slot_stiffness(phase));
-        }
-        t.validate("stiffness table")?;
-        Ok(t)
+        MeshStiffnessTable::from_slots(samples, self.t1a, self.base_pitch, |ph| {
+            self.slot_stiffness(ph)
+        })
     }
 }
 

@@ -201,26 +201,7 @@ impl HelicalMesh {
 
     /// The sampled cycle (phases i/N; `position_m` is slot 0's trailing end from T1).
     pub fn table(&self, samples: usize) -> Result<MeshStiffnessTable> {
-        if samples < 2 {
-            return Err(Error::input(
-                "samples",
-                samples,
-                "a stiffness table needs at least 2 samples",
-            ));
-        }
-        let mut t = MeshStiffnessTable {
-            phase: Vec::with_capacity(samples),
-            position_m: Vec::with_capacity(samples),
-            pair_n_per_m: Vec::with_capacity(samples),
-        };
-        for i in 0..samples {
-            let phase = i as f64 / samples as f64;
-            t.phase.push(phase);
-            t.position_m.push(self.t1a + phase * self.pitch);
-            t.pair_n_per_m.push(self.slot_stiffness(phase));
-        }
-        t.validate("stiffness table")?;
-        Ok(t)
+        MeshStiffnessTable::from_slots(samples, self.t1a, self.pitch, |ph| self.slot_stiffness(ph))
     }
 }
 

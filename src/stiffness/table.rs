@@ -45,6 +45,37 @@ pub struct MeshStiffnessTable {
 }
 
 impl MeshStiffnessTable {
+    /// `samples` phases i/N of a cycle whose slot 0 starts at `start_m` from T1 and advances
+    /// one `pitch_m` per cycle, with per-slot stiffness `slot(phase)` (checked by
+    /// [`validate`](Self::validate)).
+    pub fn from_slots(
+        samples: usize,
+        start_m: f64,
+        pitch_m: f64,
+        slot: impl Fn(f64) -> [f64; MAX_PAIRS],
+    ) -> crate::error::Result<Self> {
+        if samples < 2 {
+            return Err(crate::error::Error::input(
+                "samples",
+                samples,
+                "a stiffness table needs at least 2 samples",
+            ));
+        }
+        let mut t = MeshStiffnessTable {
+            phase: Vec::with_capacity(samples),
+            position_m: Vec::with_capacity(samples),
+            pair_n_per_m: Vec::with_capacity(samples),
+        };
+        for i in 0..samples {
+            let phase = i as f64 / samples as f64;
+            t.phase.push(phase);
+            t.position_m.push(start_m + phase * pitch_m);
+            t.pair_n_per_m.push(slot(phase));
+        }
+        t.validate("stiffness table")?;
+        Ok(t)
+    }
+
     /// A table whose single slot has the constant stiffness `k_n_per_m`.
     pub fn constant(k_n_per_m: f64, samples: usize) -> Self {
         let n = samples.max(1);
