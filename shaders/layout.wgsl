@@ -16,6 +16,8 @@ const BACK: u32 = 2u;
 const STATUS_DIVERGED: u32 = 1u;
 // Floats per table node.
 const NODE_STRIDE: u32 = 8u;
+// Coordinates of the largest lumped system (mesh, 2 shafts, 2 bearings).
+const MAX_DOF: u32 = 5u;
 // vec4s per table node.
 const NODE_VEC4S: u32 = 2u;
 // vec4s of the uniform table copy (binding 4) on this adapter.
@@ -72,6 +74,25 @@ struct LaneState {
     contact: u32,
     poincare: u32,
     status: u32,
+}
+
+struct SystemParams {
+    gain: array<f32, 25>,
+    stiffness: array<f32, 5>,
+    damping: array<f32, 5>,
+    static_force: array<f32, 5>,
+    clearance: array<f32, 5>,
+    coord0: array<f32, 5>,
+    rate0: array<f32, 5>,
+    dof: u32,
+    pad: u32,
+}
+
+struct SystemState {
+    coord: array<f32, 5>,
+    rate: array<f32, 5>,
+    force_min: array<f32, 5>,
+    force_max: array<f32, 5>,
 }
 
 // One table node: κ_j of the slots, their unloaded gaps e_j [µm], cos 2πφ, and t: the

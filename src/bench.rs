@@ -94,6 +94,7 @@ pub fn standard_workload(lanes: usize, steps: u32, table: Option<NodeTable>) -> 
         schedule,
         tables: vec![table],
         lanes,
+        systems: Vec::new(),
     }
 }
 

@@ -2,11 +2,11 @@
 //! together, so the per-lane loops of [`super::kernel`] vectorise; blocks run in parallel on
 //! rayon. f64 is the reference; f32 runs the same code at the GPU's precision.
 
-use super::kernel::{self, BlockParams};
+use super::kernel::{self, BlockParams, BlockSystem};
 use super::real::Real;
-use super::{Batch, Control, Engine};
+use super::{Batch, Control, Engine, Finals};
 use crate::error::{Error, Result};
-use crate::model::layout::{LaneParams, LaneState, NODE_STRIDE};
+use crate::model::layout::{LaneParams, LaneState, SystemParams, SystemState, NODE_STRIDE};
 use rayon::prelude::*;
 
 /// Lanes per block on AVX2 / baseline machines (8 f64 = two AVX2 vectors).
@@ -51,7 +51,7 @@ impl Engine for CpuEngine {
         )
     }
 
-    fn run(&mut self, batch: &Batch, ctl: &Control) -> Result<Vec<LaneState<f64>>> {
+    fn run_systems(&mut self, batch: &Batch, ctl: &Control) -> Result<Finals> {
         match self.precision {
             Precision::F64 => run_batch::<f64>(batch, ctl),
             Precision::F32 => run_batch::<f32>(batch, ctl),
@@ -77,7 +77,7 @@ pub fn simd_level() -> &'static str {
 const STEPS_PER_SLICE: u32 = 8192;
 
 /// Integrates every lane of `batch` in precision `T`; returns f64 final states in lane order.
-pub fn run_batch<T: Real>(batch: &Batch, ctl: &Control) -> Result<Vec<LaneState<f64>>> {
+pub fn run_batch<T: Real>(batch: &Batch, ctl: &Control) -> Result<Finals> {
     if simd_level() == "avx512f" {
         run_blocks::<T, BLOCK_AVX512>(batch, ctl)
     } else {
@@ -85,30 +85,38 @@ pub fn run_batch<T: Real>(batch: &Batch, ctl: &Control) -> Result<Vec<LaneState<
     }
 }
 
-fn run_blocks<T: Real, const W: usize>(
-    batch: &Batch,
-    ctl: &Control,
-) -> Result<Vec<LaneState<f64>>> {
+fn run_blocks<T: Real, const W: usize>(batch: &Batch, ctl: &Control) -> Result<Finals> {
     let sched = batch.schedule;
     sched.validate()?;
+    batch.check_systems()?;
     let tlen = batch.kernel_table_len();
     let tables: Vec<T> = batch.kernel_tables(0..batch.tables.len());
-    // Group lanes by table so each block shares one table; pad the last block of a group.
+    // Group lanes by table and coordinate count so each block shares one table and one D;
+    // pad the last block of a group.
+    let key = |i: usize| (batch.lanes[i].table, batch.dof(i));
     let mut order: Vec<usize> = (0..batch.lanes.len()).collect();
-    order.sort_by_key(|&i| batch.lanes[i].table);
+    order.sort_by_key(|&i| key(i));
     let mut blocks: Vec<Vec<usize>> = Vec::new();
-    for group in order.chunk_by(|&a, &b| batch.lanes[a].table == batch.lanes[b].table) {
+    for group in order.chunk_by(|&a, &b| key(a) == key(b)) {
         for c in group.chunks(W) {
             blocks.push(c.to_vec());
         }
     }
     let total = sched.total_steps() as u32;
-    type BlockResult = Result<Vec<(usize, LaneState<f64>)>>;
-    let results: Vec<BlockResult> = blocks
+    type BlockResult<T> = Result<Vec<(usize, LaneState<f64>, SystemState<T>)>>;
+    let results: Vec<BlockResult<T>> = blocks
         .par_iter()
         .map(|idx| {
+            let pick = |l: usize| idx[l.min(idx.len() - 1)];
             let params: [LaneParams<T>; W] =
-                std::array::from_fn(|l| batch.lanes[idx[l.min(idx.len() - 1)]].map(T::from_f64));
+                std::array::from_fn(|l| batch.lanes[pick(l)].map(T::from_f64));
+            let sys_params: [SystemParams<T>; W] = std::array::from_fn(|l| {
+                batch
+                    .systems
+                    .get(pick(l))
+                    .map_or_else(SystemParams::default, |s| s.map(T::from_f64))
+            });
+            let dof = batch.dof(idx[0]);
             let t = params[0].table as usize;
             if (t + 1) * tlen > tables.len() {
                 return Err(Error::input(
@@ -121,6 +129,9 @@ fn run_blocks<T: Real, const W: usize>(
             let slots = params[0].slots;
             let mut lanes: [LaneState<T>; W] =
                 std::array::from_fn(|l| kernel::initial_state(&params[l]));
+            let mut sys: [SystemState<T>; W] =
+                std::array::from_fn(|l| kernel::initial_system_state(&sys_params[l]));
+            let sp = BlockSystem::<T, W>::new(&sys_params);
             let mut k = 0;
             while k < total {
                 if ctl.cancelled() {
@@ -133,24 +144,42 @@ fn run_blocks<T: Real, const W: usize>(
                     k0: k,
                     k1: end,
                 };
-                advance_dispatch::<T, W>(slots, &mut lanes, &params, table, span);
+                let block = Block {
+                    lanes: &mut lanes,
+                    params: &params,
+                    sys: &mut sys,
+                    sp: &sp,
+                };
+                advance_dispatch::<T, W>(slots, dof, block, table, span);
                 ctl.tick((end - k) as u64 * idx.len() as u64);
                 k = end;
             }
             Ok(idx
                 .iter()
                 .enumerate()
-                .map(|(l, &i)| (i, lanes[l].map(T::to_f64)))
+                .map(|(l, &i)| (i, lanes[l].map(T::to_f64), sys[l]))
                 .collect())
         })
         .collect();
     let mut out = vec![LaneState::<f64>::default(); batch.lanes.len()];
+    let mut out_sys = vec![SystemState::<f64>::default(); batch.systems.len()];
     for r in results {
-        for (i, s) in r? {
+        for (i, s, y) in r? {
             out[i] = s;
+            if let Some(o) = out_sys.get_mut(i) {
+                *o = y.map(T::to_f64);
+            }
         }
     }
-    Ok(out)
+    Ok((out, out_sys))
+}
+
+/// One block's lanes, parameters and system state/parameters.
+struct Block<'a, T: Real, const W: usize> {
+    lanes: &'a mut [LaneState<T>; W],
+    params: &'a [LaneParams<T>; W],
+    sys: &'a mut [SystemState<T>; W],
+    sp: &'a BlockSystem<T, W>,
 }
 
 /// The steps a call advances: global steps `k0..k1` with M = `m` and the window at `rb`.
@@ -165,8 +194,8 @@ struct Span {
 /// Runs the block kernel through the widest SIMD variant this CPU supports.
 fn advance_dispatch<T: Real, const W: usize>(
     slots: u32,
-    lanes: &mut [LaneState<T>; W],
-    params: &[LaneParams<T>; W],
+    dof: u32,
+    b: Block<'_, T, W>,
     table: &[T],
     span: Span,
 ) {
@@ -174,16 +203,16 @@ fn advance_dispatch<T: Real, const W: usize>(
     {
         if std::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { advance_avx512::<T, W>(slots, lanes, params, table, span) };
+            unsafe { advance_avx512::<T, W>(slots, dof, b, table, span) };
             return;
         }
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { advance_avx2::<T, W>(slots, lanes, params, table, span) };
+            unsafe { advance_avx2::<T, W>(slots, dof, b, table, span) };
             return;
         }
     }
-    advance_any::<T, W>(slots, lanes, params, table, span)
+    advance_any::<T, W>(slots, dof, b, table, span)
 }
 
 /// A copy of [`advance_any`] compiled with a target feature (the kernel is `inline(always)`, so
@@ -194,30 +223,56 @@ macro_rules! simd_variant {
         #[target_feature(enable = $feature)]
         unsafe fn $name<T: Real, const W: usize>(
             slots: u32,
-            lanes: &mut [LaneState<T>; W],
-            params: &[LaneParams<T>; W],
+            dof: u32,
+            b: Block<'_, T, W>,
             table: &[T],
             span: Span,
         ) {
-            advance_any::<T, W>(slots, lanes, params, table, span)
+            advance_any::<T, W>(slots, dof, b, table, span)
         }
     };
 }
 simd_variant!(advance_avx2, "avx2");
 simd_variant!(advance_avx512, "avx512f");
 
+/// The kernel instantiation for a block's slot count (1..=3) and coordinate count (1..=5).
 #[inline(always)]
 fn advance_any<T: Real, const W: usize>(
     slots: u32,
-    lanes: &mut [LaneState<T>; W],
-    params: &[LaneParams<T>; W],
+    dof: u32,
+    b: Block<'_, T, W>,
     table: &[T],
     Span { m, rb, k0, k1 }: Span,
 ) {
+    macro_rules! go {
+        ($s:literal, $d:literal) => {
+            kernel::advance::<T, $s, $d, W>(
+                b.lanes,
+                b.params,
+                (b.sys, b.sp),
+                table,
+                m,
+                rb,
+                k0,
+                k1,
+            )
+        };
+    }
+    macro_rules! by_dof {
+        ($s:literal) => {
+            match dof {
+                1 => go!($s, 1),
+                2 => go!($s, 2),
+                3 => go!($s, 3),
+                4 => go!($s, 4),
+                _ => go!($s, 5),
+            }
+        };
+    }
     match slots {
-        1 => kernel::advance::<T, 1, W>(lanes, params, table, m, rb, k0, k1),
-        2 => kernel::advance::<T, 2, W>(lanes, params, table, m, rb, k0, k1),
-        _ => kernel::advance::<T, 3, W>(lanes, params, table, m, rb, k0, k1),
+        1 => by_dof!(1),
+        2 => by_dof!(2),
+        _ => by_dof!(3),
     }
 }
 

@@ -17,11 +17,19 @@
 //!   g(u) = max(u, 0) + min(u + δ, 0)     (contact u > 0 / separation −δ ≤ u ≤ 0 / back flank u < −δ)
 //! Step k (phase index ph = k mod M) runs from phase ph/M to (ph+1)/M; its RK4 stages read
 //! table nodes 2ph, 2ph+1, 2ph+2.
+//!
+//! A lane with a lumped system (`[system]`, [`SystemParams`]) integrates D = 2..=MAX_DOF
+//! coordinates (D is a generic constant here and a pipeline constant in the shader):
+//!   ρ'' = Ĝ·(φ_s − φ),  φ_0 = Σ_j κ_j g(ρ_0 + A·cos 2πφ + e_j) + ĉ_0 ρ_0',
+//!   φ_e = k̂_e g_h(ρ_e) + ĉ_e ρ_e',  g_h(u) = max(u − h, 0) + min(u + h, 0),
+//! with ρ_0 = q = x_d; every metric of x_d is accumulated exactly as for D = 1 (the SDOF,
+//! whose code path D = 1 keeps unchanged).
 
 use super::real::Real;
 use crate::model::layout::{
-    contact, status, LaneParams, LaneState, DIVERGED_FLOOR_UM, DIVERGED_SCALES, FOURIER_SUMS,
-    MAX_PERIOD, NODE_COS, NODE_GAP, NODE_KAPPA, NODE_STRIDE, NODE_TRIG, POINCARE_RING,
+    contact, status, LaneParams, LaneState, SystemParams, SystemState, DIVERGED_FLOOR_UM,
+    DIVERGED_SCALES, FOURIER_SUMS, MAX_DOF, MAX_PERIOD, NODE_COS, NODE_GAP, NODE_KAPPA,
+    NODE_STRIDE, NODE_TRIG, POINCARE_RING,
 };
 
 /// The backlash law g(u) for total backlash δ ≥ 0, branch-free.
@@ -51,6 +59,138 @@ impl<T: Real, const W: usize> BlockParams<T, W> {
             d: std::array::from_fn(|l| p[l].backlash_um),
             ste: std::array::from_fn(|l| p[l].ste_amplitude_um),
         }
+    }
+}
+
+/// The clearance law g_h(u) = max(u − h, 0) + min(u + h, 0) (h ≥ 0 half the clearance; h = 0
+/// gives u exactly), branch-free.
+#[inline(always)]
+pub fn dead_zone<T: Real>(u: T, h: T) -> T {
+    (u - h).max2(T::ZERO) + (u + h).min2(T::ZERO)
+}
+
+/// A block's system parameters in structure-of-arrays form (coordinates past D unused).
+#[derive(Clone, Copy)]
+pub struct BlockSystem<T, const W: usize> {
+    g: [[[T; W]; MAX_DOF]; MAX_DOF],
+    k: [[T; W]; MAX_DOF],
+    c: [[T; W]; MAX_DOF],
+    fs: [[T; W]; MAX_DOF],
+    h: [[T; W]; MAX_DOF],
+}
+
+impl<T: Real, const W: usize> BlockSystem<T, W> {
+    /// Gathers W lanes' system parameters.
+    pub fn new(p: &[SystemParams<T>]) -> Self {
+        let f = |a: fn(&SystemParams<T>) -> &[T; MAX_DOF]| -> [[T; W]; MAX_DOF] {
+            std::array::from_fn(|e| std::array::from_fn(|l| a(&p[l])[e]))
+        };
+        Self {
+            g: std::array::from_fn(|i| {
+                std::array::from_fn(|j| std::array::from_fn(|l| p[l].gain[i * MAX_DOF + j]))
+            }),
+            k: f(|p| &p.stiffness),
+            c: f(|p| &p.damping),
+            fs: f(|p| &p.static_force),
+            h: f(|p| &p.clearance),
+        }
+    }
+
+    /// Element forces φ_e = k̂_e g_h(ρ_e) + ĉ_e ρ_e' of coordinates 1..D (entry 0 untouched).
+    #[inline(always)]
+    fn element_forces<const D: usize>(
+        &self,
+        x: &[[T; W]; MAX_DOF],
+        u: &[[T; W]; MAX_DOF],
+        out: &mut [[T; W]; MAX_DOF],
+    ) {
+        for e in 1..D {
+            for l in 0..W {
+                out[e][l] = self.k[e][l] * dead_zone(x[e][l], self.h[e][l]) + self.c[e][l] * u[e][l];
+            }
+        }
+    }
+}
+
+/// Accelerations ρ'' of every coordinate of every lane at one table node (shader
+/// `sys_accel`).
+#[inline(always)]
+fn sys_accel<T: Real, const S: usize, const D: usize, const W: usize>(
+    x: &[[T; W]; MAX_DOF],
+    u: &[[T; W]; MAX_DOF],
+    node: &[T],
+    p: &BlockParams<T, W>,
+    sp: &BlockSystem<T, W>,
+) -> [[T; W]; MAX_DOF] {
+    let mut phi = [[T::ZERO; W]; MAX_DOF];
+    let f = tooth_force::<T, S, W>(&x[0], node, p);
+    for l in 0..W {
+        phi[0][l] = f[l] + sp.c[0][l] * u[0][l];
+    }
+    sp.element_forces::<D>(x, u, &mut phi);
+    let mut a = [[T::ZERO; W]; MAX_DOF];
+    for j in 0..D {
+        for l in 0..W {
+            phi[j][l] = sp.fs[j][l] - phi[j][l];
+        }
+    }
+    for i in 0..D {
+        for j in 0..D {
+            for l in 0..W {
+                a[i][l] += sp.g[i][j][l] * phi[j][l];
+            }
+        }
+    }
+    a
+}
+
+/// One classical RK4 step of size h = 1/M of a multi-coordinate block (shader
+/// `sys_rk4_step`): coordinates `x`, rates `u` (row 0 is x_d).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn sys_rk4_step<T: Real, const S: usize, const D: usize, const W: usize>(
+    x: &mut [[T; W]; MAX_DOF],
+    u: &mut [[T; W]; MAX_DOF],
+    nodes: [&[T]; 3],
+    p: &BlockParams<T, W>,
+    sp: &BlockSystem<T, W>,
+    h: T,
+    sixth: T,
+) {
+    let two = T::from_f64(2.0);
+    let half = h * T::from_f64(0.5);
+    let stage = |x0: &[[T; W]; MAX_DOF], dx: &[[T; W]; MAX_DOF], du: &[[T; W]; MAX_DOF], c: T| {
+        let mut xs = [[T::ZERO; W]; MAX_DOF];
+        let mut us = [[T::ZERO; W]; MAX_DOF];
+        for e in 0..D {
+            for l in 0..W {
+                xs[e][l] = x0[e][l] + c * dx[e][l];
+                us[e][l] = u[e][l] + c * du[e][l];
+            }
+        }
+        (xs, us)
+    };
+    let a1 = sys_accel::<T, S, D, W>(x, u, nodes[0], p, sp);
+    let (x2, u2) = stage(x, u, &a1, half);
+    let a2 = sys_accel::<T, S, D, W>(&x2, &u2, nodes[1], p, sp);
+    let (x3, u3) = stage(x, &u2, &a2, half);
+    let a3 = sys_accel::<T, S, D, W>(&x3, &u3, nodes[1], p, sp);
+    let (x4, u4) = stage(x, &u3, &a3, h);
+    let a4 = sys_accel::<T, S, D, W>(&x4, &u4, nodes[2], p, sp);
+    for e in 0..D {
+        for l in 0..W {
+            x[e][l] += sixth * (u[e][l] + two * (u2[e][l] + u3[e][l]) + u4[e][l]);
+            u[e][l] += sixth * (a1[e][l] + two * (a2[e][l] + a3[e][l]) + a4[e][l]);
+        }
+    }
+}
+
+/// Initial state of a multi-coordinate lane's extra coordinates.
+pub fn initial_system_state<T: Real>(p: &SystemParams<T>) -> SystemState<T> {
+    SystemState {
+        coord: p.coord0,
+        rate: p.rate0,
+        ..Default::default()
     }
 }
 
@@ -362,12 +502,15 @@ pub fn initial_state<T: Real>(p: &LaneParams<T>) -> LaneState<T> {
 
 /// Advances a block of W lanes (same table, `table` = that pair's kernel table of 2M + 1
 /// nodes) from global step `k_begin` to `k_end`, accumulating the record-window metrics on the
-/// fly. No allocation. The structure of the shader's `integrate`.
+/// fly. No allocation. The structure of the shader's `integrate`. With D > 1 the lanes carry a
+/// lumped system: `sys` holds their extra coordinates and `sp` their parameters (unused, and
+/// `sys` may be empty, for D = 1).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub fn advance<T: Real, const S: usize, const W: usize>(
+pub fn advance<T: Real, const S: usize, const D: usize, const W: usize>(
     lanes: &mut [LaneState<T>],
     params: &[LaneParams<T>],
+    (sys, sp): (&mut [SystemState<T>], &BlockSystem<T, W>),
     table: &[T],
     steps_per_mesh: u32,
     record_begin: u32,
@@ -375,6 +518,7 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
     k_end: u32,
 ) {
     debug_assert!(lanes.len() == W && params.len() == W);
+    debug_assert!(D == 1 || sys.len() == W);
     debug_assert!(table.len() >= (2 * steps_per_mesh as usize + 1) * NODE_STRIDE);
     let m = steps_per_mesh;
     let p = BlockParams::<T, W>::new(params);
@@ -382,6 +526,45 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
     let mut q: [T; W] = std::array::from_fn(|l| lanes[l].q);
     let mut v: [T; W] = std::array::from_fn(|l| lanes[l].v);
     let limit: [T; W] = std::array::from_fn(|l| divergence_limit(&params[l]));
+    // The system's coordinates (row 0 mirrors q, v) and element-force extremes (D > 1).
+    let mut xs = [[T::ZERO; W]; MAX_DOF];
+    let mut us = [[T::ZERO; W]; MAX_DOF];
+    let mut fmin = [[T::ZERO; W]; MAX_DOF];
+    let mut fmax = [[T::ZERO; W]; MAX_DOF];
+    if D > 1 {
+        for e in 1..D {
+            for l in 0..W {
+                (xs[e][l], us[e][l]) = (sys[l].coord[e], sys[l].rate[e]);
+                (fmin[e][l], fmax[e][l]) = (sys[l].force_min[e], sys[l].force_max[e]);
+            }
+        }
+    }
+    // One step of every lane of the block (the SDOF's own code for D = 1).
+    let step = |q: &mut [T; W],
+                v: &mut [T; W],
+                xs: &mut [[T; W]; MAX_DOF],
+                us: &mut [[T; W]; MAX_DOF],
+                nodes: [&[T]; 3]| {
+        xs[0] = *q;
+        us[0] = *v;
+        sys_rk4_step::<T, S, D, W>(xs, us, nodes, &p, sp, h, sixth);
+        *q = xs[0];
+        *v = us[0];
+    };
+    let store = |sys: &mut [SystemState<T>],
+                 xs: &[[T; W]; MAX_DOF],
+                 us: &[[T; W]; MAX_DOF],
+                 fmin: &[[T; W]; MAX_DOF],
+                 fmax: &[[T; W]; MAX_DOF]| {
+        if D > 1 {
+            for e in 1..D {
+                for l in 0..W {
+                    (sys[l].coord[e], sys[l].rate[e]) = (xs[e][l], us[e][l]);
+                    (sys[l].force_min[e], sys[l].force_max[e]) = (fmin[e][l], fmax[e][l]);
+                }
+            }
+        }
+    };
 
     let mut k = k_begin;
     let mut ph = k % m;
@@ -391,7 +574,11 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
     while k < k_mid {
         let seg = (k_mid - k).min(m - ph); // up to the end of this mesh cycle
         for _ in 0..seg {
-            rk4_step::<T, S, W>(&mut q, &mut v, step_nodes(table, ph), &p, h, sixth);
+            if D == 1 {
+                rk4_step::<T, S, W>(&mut q, &mut v, step_nodes(table, ph), &p, h, sixth);
+            } else {
+                step(&mut q, &mut v, &mut xs, &mut us, step_nodes(table, ph));
+            }
             ph += 1;
         }
         k += seg;
@@ -407,11 +594,16 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         for l in 0..W {
             begin_window(&mut lanes[l], q[l], f[l], st[l]);
         }
+        if D > 1 {
+            sp.element_forces::<D>(&xs, &us, &mut fmin);
+            fmax = fmin;
+        }
     }
     if k >= k_end {
         for l in 0..W {
             (lanes[l].q, lanes[l].v) = (q[l], v[l]);
         }
+        store(sys, &xs, &us, &fmin, &fmax);
         return;
     }
 
@@ -437,7 +629,19 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         let seg = (k_end - k).min(m - ph);
         for _ in 0..seg {
             let nodes = step_nodes(table, ph);
-            rk4_step_from::<T, S, W>(&mut q, &mut v, &f_now, nodes, &p, h, sixth);
+            if D == 1 {
+                rk4_step_from::<T, S, W>(&mut q, &mut v, &f_now, nodes, &p, h, sixth);
+            } else {
+                step(&mut q, &mut v, &mut xs, &mut us, nodes);
+                let mut fe = [[T::ZERO; W]; MAX_DOF];
+                sp.element_forces::<D>(&xs, &us, &mut fe);
+                for e in 1..D {
+                    for l in 0..W {
+                        fmin[e][l] = fmin[e][l].min2(fe[e][l]);
+                        fmax[e][l] = fmax[e][l].max2(fe[e][l]);
+                    }
+                }
+            }
             ph += 1;
             let (f, st) = observe::<T, S, W>(&q, nodes[2], &p);
             f_now = f;
@@ -484,4 +688,5 @@ pub fn advance<T: Real, const S: usize, const W: usize>(
         (s.n_separated, s.n_back, s.n_impacts, s.contact) =
             (n_sep[l], n_back[l], n_imp[l], prev[l]);
     }
+    store(sys, &xs, &us, &fmin, &fmax);
 }

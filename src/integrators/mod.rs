@@ -8,7 +8,9 @@ pub mod kernel;
 pub mod real;
 
 use crate::error::Result;
-use crate::model::layout::{LaneParams, LaneState, NODE_STRIDE, NODE_TRIG};
+use crate::model::layout::{
+    LaneParams, LaneState, SystemParams, SystemState, NODE_STRIDE, NODE_TRIG,
+};
 use crate::model::{NodeTable, Schedule};
 use std::sync::atomic::AtomicBool;
 
@@ -21,6 +23,9 @@ pub struct Batch {
     pub tables: Vec<NodeTable>,
     /// The lanes.
     pub lanes: Vec<LaneParams<f64>>,
+    /// Per-lane lumped systems (`[system]`): empty for a batch of SDOF lanes, else one per
+    /// lane (`dof` 1 for an SDOF lane among them).
+    pub systems: Vec<SystemParams<f64>>,
 }
 
 impl Batch {
@@ -61,6 +66,31 @@ impl Batch {
             }
         }
         out
+    }
+
+    /// Coordinates of lane `i` (1: the SDOF).
+    pub fn dof(&self, i: usize) -> u32 {
+        self.systems.get(i).map_or(1, |s| s.dof.max(1))
+    }
+
+    /// Checks that `systems` is empty or has one entry per lane with 1..=MAX_DOF coordinates.
+    pub fn check_systems(&self) -> Result<()> {
+        use crate::model::layout::MAX_DOF;
+        if !self.systems.is_empty() && self.systems.len() != self.lanes.len() {
+            return Err(crate::Error::Other(format!(
+                "batch has {} system entries for {} lanes",
+                self.systems.len(),
+                self.lanes.len()
+            )));
+        }
+        if let Some(s) = self.systems.iter().find(|s| s.dof as usize > MAX_DOF) {
+            return Err(crate::Error::input(
+                "system.dof",
+                s.dof,
+                format!("must be 1..={MAX_DOF}"),
+            ));
+        }
+        Ok(())
     }
 
     /// Total RK4 lane-steps of the batch.
@@ -122,5 +152,13 @@ pub trait Engine {
     /// A human-readable description (backend and adapter).
     fn describe(&self) -> String;
     /// Integrates the batch from each lane's initial state (`dte0_um`, `velocity0`).
-    fn run(&mut self, batch: &Batch, ctl: &Control) -> Result<Vec<LaneState<f64>>>;
+    fn run(&mut self, batch: &Batch, ctl: &Control) -> Result<Vec<LaneState<f64>>> {
+        self.run_systems(batch, ctl).map(|(s, _)| s)
+    }
+    /// [`run`](Self::run), also returning the final extra-coordinate states of lanes with a
+    /// lumped system (one per lane when `batch.systems` is not empty, else none).
+    fn run_systems(&mut self, batch: &Batch, ctl: &Control) -> Result<Finals>;
 }
+
+/// Final lane states and, for a batch with systems, their extra-coordinate states.
+pub type Finals = (Vec<LaneState<f64>>, Vec<SystemState<f64>>);

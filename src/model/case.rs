@@ -70,6 +70,7 @@ impl Case {
             schedule: self.schedule,
             tables: vec![self.nodes.clone()],
             lanes: vec![self.lane()],
+            systems: Vec::new(),
         }
     }
 

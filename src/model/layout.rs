@@ -253,6 +253,87 @@ pub struct LaneState<T> {
 }
 }
 
+/// Coordinates of the largest lumped system a lane integrates (`[system]`): the mesh x_d, two
+/// shaft twists and two bearing displacements (see [`crate::model::system`]).
+pub const MAX_DOF: usize = 5;
+/// Entries of a lane's coordinate coupling matrix Ĝ (row-major MAX_DOF × MAX_DOF).
+pub const GAIN_ENTRIES: usize = MAX_DOF * MAX_DOF;
+
+shared_struct! {
+/// Per-lane parameters of a multi-coordinate lane (`[system]`), beside its [`LaneParams`]:
+/// ρ'' = Ĝ·(φ_s − φ(ρ, ρ')) over coordinates ρ_0 = x_d and the shaft/bearing deformations
+/// ρ_1.. \[µm at the base circle\], forces in µm of k_m deflection: φ_0 = Σκ_j g(·) + ĉ_0 ρ_0'
+/// (the mesh, as the SDOF), φ_e = k̂_e g_h(ρ_e) + ĉ_e ρ_e' with g_h(u) = max(u − h, 0) +
+/// min(u + h, 0) (h = half the clearance; h = 0 is linear). Entries past `dof` are 0.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SystemParams<T> {
+    /// Ĝ, row-major MAX_DOF × MAX_DOF.
+    pub gain: [T; GAIN_ENTRIES],
+    /// k̂_e (entry 0, the mesh, is 1: its stiffness comes from the table).
+    pub stiffness: [T; MAX_DOF],
+    /// ĉ_e (entry 0: the mesh damping).
+    pub damping: [T; MAX_DOF],
+    /// φ_s,e: static element forces under the mean load (entry 0 = `load_um`).
+    pub static_force: [T; MAX_DOF],
+    /// Half clearance h_e \[µm\] (entry 0 unused: the mesh has the backlash).
+    pub clearance: [T; MAX_DOF],
+    /// Initial ρ_e (entry 0 unused: `LaneParams::dte0_um`).
+    pub coord0: [T; MAX_DOF],
+    /// Initial ρ_e' (entry 0 unused: `LaneParams::velocity0`).
+    pub rate0: [T; MAX_DOF],
+    /// Coordinates in use (2..=MAX_DOF; 1 is the SDOF, which has no system parameters).
+    pub dof: u32,
+    /// Unused (keeps the f64 instantiation unpadded).
+    pub pad: u32,
+}
+}
+
+shared_struct! {
+/// Per-lane state of a multi-coordinate lane beyond x_d (which stays in [`LaneState`]).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SystemState<T> {
+    /// ρ_e (entry 0 unused).
+    pub coord: [T; MAX_DOF],
+    /// ρ_e' (entry 0 unused).
+    pub rate: [T; MAX_DOF],
+    /// Least element force φ_e (elastic + damping) in the record window \[µm of k_m deflection\].
+    pub force_min: [T; MAX_DOF],
+    /// Largest element force φ_e in the record window.
+    pub force_max: [T; MAX_DOF],
+}
+}
+
+impl<T: Copy> SystemParams<T> {
+    /// The same parameters in another scalar type.
+    pub fn map<U>(&self, f: impl Fn(T) -> U) -> SystemParams<U> {
+        SystemParams {
+            gain: self.gain.map(&f),
+            stiffness: self.stiffness.map(&f),
+            damping: self.damping.map(&f),
+            static_force: self.static_force.map(&f),
+            clearance: self.clearance.map(&f),
+            coord0: self.coord0.map(&f),
+            rate0: self.rate0.map(&f),
+            dof: self.dof,
+            pad: self.pad,
+        }
+    }
+}
+
+impl<T: Copy> SystemState<T> {
+    /// The same state in another scalar type.
+    pub fn map<U>(&self, f: impl Fn(T) -> U) -> SystemState<U> {
+        SystemState {
+            coord: self.coord.map(&f),
+            rate: self.rate.map(&f),
+            force_min: self.force_min.map(&f),
+            force_max: self.force_max.map(&f),
+        }
+    }
+}
+
 shared_struct! {
 /// Per-dispatch uniforms: which steps to take.
 #[repr(C)]
@@ -312,6 +393,14 @@ unsafe impl Zeroable for LaneState<f32> {}
 unsafe impl Pod for LaneState<f32> {}
 unsafe impl Zeroable for LaneState<f64> {}
 unsafe impl Pod for LaneState<f64> {}
+unsafe impl Zeroable for SystemParams<f32> {}
+unsafe impl Pod for SystemParams<f32> {}
+unsafe impl Zeroable for SystemParams<f64> {}
+unsafe impl Pod for SystemParams<f64> {}
+unsafe impl Zeroable for SystemState<f32> {}
+unsafe impl Pod for SystemState<f32> {}
+unsafe impl Zeroable for SystemState<f64> {}
+unsafe impl Pod for SystemState<f64> {}
 
 /// Size of the WGSL `LaneParams` struct \[bytes\] (the f32 instantiation's size).
 pub const LANE_PARAMS_F32_BYTES: usize = std::mem::size_of::<LaneParams<f32>>();
@@ -322,6 +411,10 @@ pub const LANE_STATE_F32_BYTES: usize = std::mem::size_of::<LaneState<f32>>();
 // sizes, which the reflection test compares member by member with the shader's.
 const _: () = assert!(LANE_PARAMS_F32_BYTES % 4 == 0 && LANE_STATE_F32_BYTES % 4 == 0);
 const _: () = assert!(std::mem::size_of::<ChunkUniform>() % 16 == 0);
+const _: () = assert!(
+    std::mem::size_of::<SystemParams<f64>>() == (GAIN_ENTRIES + 6 * MAX_DOF) * 8 + 8
+        && std::mem::size_of::<SystemState<f64>>() == 4 * MAX_DOF * 8
+);
 
 /// The WGSL prelude the host prepends to `shaders/rk4.wgsl`: the shared structs, the constants
 /// and the node unpacking, generated from this module (`uniform_table_vec4s`: the size of the
@@ -365,6 +458,11 @@ pub fn wgsl_prelude(uniform_table_vec4s: u32) -> String {
     );
     s += &u("NODE_STRIDE", NODE_STRIDE as u64, "Floats per table node.");
     s += &u(
+        "MAX_DOF",
+        MAX_DOF as u64,
+        "Coordinates of the largest lumped system (mesh, 2 shafts, 2 bearings).",
+    );
+    s += &u(
         "NODE_VEC4S",
         (NODE_STRIDE / 4) as u64,
         "vec4s per table node.",
@@ -385,6 +483,8 @@ pub fn wgsl_prelude(uniform_table_vec4s: u32) -> String {
         ChunkUniform::wgsl_struct(),
         LaneParams::<f32>::wgsl_struct(),
         LaneState::<f32>::wgsl_struct(),
+        SystemParams::<f32>::wgsl_struct(),
+        SystemState::<f32>::wgsl_struct(),
     ] {
         s += &decl;
         s += "\n";
@@ -588,6 +688,8 @@ mod tests {
         check::<LaneParams<f32>>(LANE_PARAMS_F32_BYTES);
         check::<LaneState<f32>>(LANE_STATE_F32_BYTES);
         check::<ChunkUniform>(std::mem::size_of::<ChunkUniform>());
+        check::<SystemParams<f32>>(std::mem::size_of::<SystemParams<f32>>());
+        check::<SystemState<f32>>(std::mem::size_of::<SystemState<f32>>());
         // The f64 instantiations have the same members in the same order, also unpadded.
         assert_eq!(
             std::mem::size_of::<LaneState<f64>>(),

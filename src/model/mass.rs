@@ -16,6 +16,8 @@ pub enum MassSource {
     Inertia,
     /// From solid blanks of the pair's geometry and bores.
     SolidBlanks,
+    /// From the `[system]` model: f_n is its mesh-dominant mode, m_e = k_m/(2π f_n)².
+    System,
 }
 
 /// The resolved equivalent mass and natural frequency.

@@ -12,9 +12,11 @@ pub mod columns;
 pub mod iso_kv;
 pub mod layout;
 mod metrics;
+pub mod modes;
 mod operating;
 mod pair_model;
 mod schedule;
+pub mod system;
 
 pub use metrics::*;
 pub use operating::*;

@@ -2,7 +2,10 @@
 //! node table (stiffness and STE at the 2M RK4 stage phases) that both engines read.
 
 use super::layout::NODE_STRIDE;
-use super::mass::{resolve_mass, MassResolution};
+use super::mass::{resolve_mass, MassResolution, MassSource};
+use super::modes::{modal_analysis, ModalAnalysis};
+use super::spec::DynamicsSpec;
+use super::system::{PairInputs, SystemModel};
 use super::spec::{CaseFile, StiffnessModel};
 use crate::error::{require_positive, Error, Result};
 use crate::geometry::{MaterialSpec, PairGeometry, PairSpec};
@@ -101,8 +104,93 @@ pub struct PairModel {
     pub ste: Option<SteTable>,
     /// Profile modifications (`[modification]`), resolved; `None` without the table.
     pub modification: Option<ReliefProfile>,
+    /// The lumped system around the mesh and its modes (`[system]` with shafts or flexible
+    /// bearings); `None`: the SDOF.
+    pub system: Option<SystemResolution>,
     /// Loaded-TE summaries by load, computed once per pair and load.
     static_te: StaticTeCache,
+}
+
+/// A pair's resolved `[system]` and its modal analysis.
+#[derive(Debug, Clone)]
+pub struct SystemResolution {
+    /// The lumped model.
+    pub model: SystemModel,
+    /// Its modes at k_m.
+    pub modes: ModalAnalysis,
+}
+
+/// m_e and f_n, and the lumped system when `[system]` adds degrees of freedom. Without
+/// `[system]` this is [`resolve_mass`] unchanged; with one that only lumps drive inertias
+/// (rigid shafts and bearings), the SDOF with the lumped inertias.
+fn resolve_system(
+    case: &CaseFile,
+    geometry: &PairGeometry,
+    material: &MaterialSpec,
+    k_m: f64,
+) -> Result<(MassResolution, Option<SystemResolution>)> {
+    let d = &case.spec.dynamics;
+    let blanks = || geometry.solid_blank_inertia_kg_m2(material);
+    let Some(sys) = &case.spec.system else {
+        return Ok((resolve_mass(d, k_m, geometry.base_radius_m, blanks)?, None));
+    };
+    for (given, key) in [
+        (d.natural_frequency_hz.is_some(), "dynamics.natural_frequency_hz"),
+        (d.equivalent_mass_kg.is_some(), "dynamics.equivalent_mass_kg"),
+    ] {
+        if given {
+            return Err(Error::input(
+                key,
+                "(given)",
+                "with [system] the frequencies come from the inertias: give \
+                 dynamics.inertia_kg_m2 (or nothing, for solid blanks) instead",
+            ));
+        }
+    }
+    let j = match d.inertia_kg_m2 {
+        Some(j) => {
+            require_positive("dynamics.inertia_kg_m2[0]", j[0])?;
+            require_positive("dynamics.inertia_kg_m2[1]", j[1])?;
+            j
+        }
+        None => blanks(),
+    };
+    if !sys.adds_dofs() {
+        let lumped = DynamicsSpec {
+            inertia_kg_m2: Some(sys.lumped_inertia_kg_m2(j)?),
+            ..d.clone()
+        };
+        let mut m = resolve_mass(&lumped, k_m, geometry.base_radius_m, blanks)?;
+        if d.inertia_kg_m2.is_none() && m.source == MassSource::Inertia {
+            m.source = MassSource::SolidBlanks;
+        }
+        return Ok((m, None));
+    }
+    let b = geometry.face_width_m();
+    let blank_mass = std::array::from_fn(|i| {
+        let dm = geometry.tip_radius_m[i] + geometry.root_radius_m[i];
+        let di = 2.0 * geometry.bore_radius_m[i];
+        material.density_kg_m3 * b * std::f64::consts::PI * (dm * dm - di * di) / 4.0
+    });
+    let model = SystemModel::resolve(
+        sys,
+        &PairInputs {
+            inertia_kg_m2: j,
+            base_radius_m: geometry.base_radius_m,
+            blank_mass_kg: blank_mass,
+            mean_stiffness_n_per_m: k_m,
+            damping_ratio: d.damping_ratio.unwrap_or(super::spec::DEFAULT_DAMPING_RATIO),
+        },
+    )?;
+    let modes = modal_analysis(&model);
+    let f = modes.mesh_dominant().frequency_hz;
+    let w = 2.0 * std::f64::consts::PI * f;
+    let mass = MassResolution {
+        equivalent_mass_kg: k_m / (w * w),
+        natural_frequency_hz: f,
+        source: MassSource::System,
+    };
+    Ok((mass, Some(SystemResolution { model, modes })))
 }
 
 /// Per-load cache of the loaded-TE summary. A clone starts empty (a clone may get another
@@ -182,9 +270,7 @@ impl PairModel {
             }
         };
         let k_m = reference.mean();
-        let mass = resolve_mass(&case.spec.dynamics, k_m, geometry.base_radius_m, || {
-            geometry.solid_blank_inertia_kg_m2(material)
-        })?;
+        let (mass, system) = resolve_system(case, &geometry, material, k_m)?;
         let ste = match &case.spec.excitation.ste_table {
             // Helical pairs with ε_γ > 3 share slots between tooth pairs, which is exact only
             // for equal per-pair gaps (stiffness::helical, "Slots").
@@ -236,6 +322,7 @@ impl PairModel {
             ste,
             iso6336,
             modification,
+            system,
             static_te: StaticTeCache::default(),
         })
     }

@@ -40,6 +40,9 @@ pub struct CaseSpec {
     /// Profile modifications (tip/root relief); default: the referenced pair file's, or none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub modification: Option<crate::stiffness::ModificationSpec>,
+    /// Shafts, drive inertias and bearings around the mesh (none: the seed's SDOF).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<super::system::SystemSpec>,
 }
 
 /// `pair = "pairs/gp1.toml"` or an inline `[pair]` table.

@@ -981,6 +981,7 @@ pub fn run_chunk_full(
                 schedule: plan.schedule,
                 tables: std::mem::take(tables),
                 lanes,
+                systems: Vec::new(),
             };
             let out = engine.run(&batch, ctl);
             *tables = batch.tables;
@@ -1188,12 +1189,14 @@ pub fn estimate(plan: &Plan, engine: &mut dyn Engine, shard: (usize, usize)) -> 
         },
         tables: plan.tables.clone(),
         lanes: lanes[..1].to_vec(),
+        systems: Vec::new(),
     };
     engine.run(&warm, &ctl)?;
     let batch = Batch {
         schedule,
         tables: warm.tables,
         lanes,
+        systems: Vec::new(),
     };
     let t = Instant::now();
     let states = engine.run(&batch, &ctl)?;

@@ -33,6 +33,7 @@ fn run(sched: Schedule, table: NodeTable, lanes: Vec<LaneParams<f64>>) -> Vec<Me
         schedule: sched,
         tables: vec![table],
         lanes,
+        systems: Vec::new(),
     };
     let states = run_batch::<f64>(&batch, &Control::default()).unwrap();
     states
@@ -267,6 +268,7 @@ fn f32_matches_f64_on_a_periodic_case() {
         schedule: sched(256, 200, 50),
         tables: vec![table],
         lanes,
+        systems: Vec::new(),
     };
     let a = run_batch::<f64>(&batch, &Control::default()).unwrap();
     let b = run_batch::<f32>(&batch, &Control::default()).unwrap();

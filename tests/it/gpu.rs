@@ -231,6 +231,7 @@ fn plan_pads_table_groups_and_respects_limits() {
         schedule: sched(m, 1, 1),
         tables,
         lanes,
+        systems: Vec::new(),
     };
     let limits = BatchLimits {
         workgroup_size: 32,
@@ -365,6 +366,7 @@ fn periodic_regimes_match_the_f64_cpu_within_1e3() {
         schedule: sched(m, 300, 100),
         tables: vec![synthetic_table(m, 1.54)],
         lanes,
+        systems: Vec::new(),
     };
     let cpu = metrics(&batch, &cpu64(&batch));
     let got = metrics(&batch, &gpu.run(&batch, &Control::default()).unwrap());
@@ -443,6 +445,7 @@ fn f32_cpu_engine_mirrors_the_shader() {
         schedule: sched(m, 200, 100),
         tables: vec![synthetic_table(m, 1.54), three_slot_table(m)],
         lanes,
+        systems: Vec::new(),
     };
     let c32 = metrics(
         &batch,
@@ -498,6 +501,7 @@ fn impact_grid_statistics_agree_with_the_f64_cpu() {
         schedule: sched(m, 200, 100),
         tables: vec![synthetic_table(m, 1.54)],
         lanes,
+        systems: Vec::new(),
     };
     let cpu = metrics(&batch, &cpu64(&batch));
     let got = metrics(&batch, &gpu.run(&batch, &Control::default()).unwrap());
@@ -589,6 +593,7 @@ fn more_than_65535_steps_per_lane_match_the_cpu() {
         schedule: sched(m, 300, 100),
         tables: vec![synthetic_table(m, 1.54)],
         lanes,
+        systems: Vec::new(),
     };
     assert!(batch.schedule.total_steps() > 65_535);
     let cpu_states = cpu64(&batch);
@@ -658,6 +663,7 @@ fn a_million_lanes_in_a_2d_grid_and_several_batches() {
         schedule: sched(m, 1, 1),
         tables: vec![constant_table(m)],
         lanes,
+        systems: Vec::new(),
     };
     let limits = *gpu.limits();
     assert!(n > 65_535 * limits.workgroup_size as usize);
@@ -734,6 +740,7 @@ fn many_tables_small_batches_and_input_order() {
         schedule: sched(m, 20, 10),
         tables,
         lanes,
+        systems: Vec::new(),
     };
     assert!(plan(&batch, gpu.limits()).unwrap().batches.len() >= 8);
     let got = gpu.run(&batch, &Control::default()).unwrap();
@@ -777,6 +784,7 @@ fn divergent_lanes_are_flagged_not_written_as_numbers() {
         schedule: sched(m, 20, 10),
         tables: vec![constant_table(m)],
         lanes: vec![unstable, ok, nan],
+        systems: Vec::new(),
     };
     let st = gpu.run(&batch, &Control::default()).unwrap();
     let ms = metrics(&batch, &st);
@@ -802,6 +810,7 @@ fn progress_adds_up_and_cancellation_stops_between_chunks() {
         schedule: sched(m, 40, 20),
         tables: vec![constant_table(m)],
         lanes,
+        systems: Vec::new(),
     };
     let done = AtomicU64::new(0);
     let calls = AtomicU64::new(0);

@@ -448,6 +448,7 @@ fn more_than_three_pairs_fold_into_the_slots_exactly() {
         schedule: sched,
         tables: vec![folded, summed],
         lanes,
+        systems: Vec::new(),
     };
     let states = run_batch::<f64>(&batch, &Control::default()).unwrap();
     for pair in states.chunks(2).zip(batch.lanes.chunks(2)) {

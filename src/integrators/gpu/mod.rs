@@ -15,7 +15,6 @@ pub mod runner;
 
 use crate::error::Result;
 use crate::integrators::{Batch, Control, Engine};
-use crate::model::layout::LaneState;
 use context::GpuContext;
 use kernel::Rk4Kernel;
 use runner::{BatchLimits, Runner};
@@ -123,8 +122,17 @@ impl Engine for GpuEngine {
         )
     }
 
-    fn run(&mut self, batch: &Batch, ctl: &Control) -> Result<Vec<LaneState<f64>>> {
-        self.runner
-            .run(&self.ctx.device, &self.ctx.queue, &self.kernel, batch, ctl)
+    fn run_systems(&mut self, batch: &Batch, ctl: &Control) -> Result<super::Finals> {
+        batch.check_systems()?;
+        if (0..batch.lanes.len()).any(|i| batch.dof(i) > 1) {
+            return Err(crate::Error::Gpu(
+                "lanes with a [system] (more than one coordinate) are not yet on the GPU engine"
+                    .into(),
+            ));
+        }
+        let states = self
+            .runner
+            .run(&self.ctx.device, &self.ctx.queue, &self.kernel, batch, ctl)?;
+        Ok((states, vec![Default::default(); batch.systems.len()]))
     }
 }
