@@ -27,7 +27,7 @@ fn outputs(cli: &Cli) -> Vec<PathBuf> {
         Command::Bifurcation(a) => vec![a.out.clone()],
         Command::Simulate(a) => a.out.iter().cloned().collect(),
         Command::Stiffness(a) => a.table.iter().chain(&a.plot).cloned().collect(),
-        Command::Bench(_) | Command::Devices(_) => vec![],
+        Command::Bench(_) | Command::Devices(_) | Command::Modes(_) => vec![],
     }
 }
 

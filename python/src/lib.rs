@@ -152,8 +152,8 @@ fn simulate<'py>(
             let s = source(path, json, &sets)?;
             let case = Case::resolve(CaseFile::from_value(s.doc, &s.path)?)?;
             let (mut engine, note) = open_engine(backend, adapter.as_deref())?;
-            let states = engine.run(&case.batch(), &Control::default())?;
-            let m = case.metrics(&states[0]);
+            let (states, sys) = engine.run_systems(&case.batch(), &Control::default())?;
+            let m = case.metrics(&states[0], sys.first());
             let report = gearsweep::report::simulate_report(&case, &states[0], &m, &note)?;
             let text = serde_json::to_string(&report).map_err(json_err)?;
             Ok((

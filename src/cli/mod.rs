@@ -8,6 +8,7 @@ pub mod curve;
 pub mod devices;
 pub mod map;
 pub mod merge;
+pub mod modes;
 pub mod simulate;
 pub mod stiffness;
 pub mod sweep;
@@ -40,6 +41,8 @@ pub enum Command {
     Bifurcation(curve::BifArgs),
     /// List GPU adapters (backend, type, driver, limits) that `--backend gpu` can use.
     Devices(devices::Args),
+    /// Natural frequencies, mode shapes and mesh energy fractions of a case's system.
+    Modes(modes::Args),
     /// Merge the output directories of a sharded sweep into one results.csv, run.json and maps.
     Merge(merge::Args),
 }
@@ -72,5 +75,6 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Curve(a) => done(curve::run(a)),
         Command::Bifurcation(a) => done(curve::run_bifurcation(a)),
         Command::Merge(a) => done(merge::run(a)),
+        Command::Modes(a) => done(modes::run(a)),
     }
 }

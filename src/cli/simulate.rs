@@ -57,8 +57,8 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         &gearsweep::sweep::keys::bare_set_key,
     )?)?;
     let (mut engine, note) = open_engine(args.backend, args.adapter.as_deref())?;
-    let states = engine.run(&case.batch(), &Control::default())?;
-    let m = case.metrics(&states[0]);
+    let (states, sys) = engine.run_systems(&case.batch(), &Control::default())?;
+    let m = case.metrics(&states[0], sys.first());
     let report = simulate_report(&case, &states[0], &m, &note)?;
     for w in &report.warnings {
         eprintln!("warning: {w}");

@@ -246,16 +246,7 @@ fn advance_any<T: Real, const W: usize>(
 ) {
     macro_rules! go {
         ($s:literal, $d:literal) => {
-            kernel::advance::<T, $s, $d, W>(
-                b.lanes,
-                b.params,
-                (b.sys, b.sp),
-                table,
-                m,
-                rb,
-                k0,
-                k1,
-            )
+            kernel::advance::<T, $s, $d, W>(b.lanes, b.params, (b.sys, b.sp), table, m, rb, k0, k1)
         };
     }
     macro_rules! by_dof {
@@ -295,36 +286,84 @@ pub struct Sample {
 
 /// Integrates one lane in f64 with the same kernel and calls `f` every `every` steps
 /// (and for the initial state) — for time series; the sweep path never stores trajectories.
+/// `sys`: the lane's lumped system (`[system]`), integrated with the same coordinates as the
+/// engines (x_d is coordinate 0).
 pub fn trajectory(
     p: &LaneParams<f64>,
+    sys: Option<&SystemParams<f64>>,
     table: &[f64],
     steps_per_mesh: u32,
     total_steps: u32,
     every: u32,
-    mut f: impl FnMut(Sample),
+    f: impl FnMut(Sample),
 ) {
-    let bp = BlockParams::<f64, 1>::new(std::slice::from_ref(p));
-    let (mut q, mut v) = ([p.dte0_um], [p.velocity0]);
-    let (h, sixth) = kernel::step_sizes::<f64>(steps_per_mesh);
-    // The kernel table: 2M + 1 nodes (node 2M repeats node 0).
-    let table: Vec<f64> = table.iter().chain(&table[..NODE_STRIDE]).copied().collect();
-    let emit = |k: u32, q: f64, v: f64, node: &[f64], f: &mut dyn FnMut(Sample)| {
-        let (force, st) = kernel::observe::<f64, 3, 1>(&[q], node, &bp);
-        f(Sample {
-            step: k,
-            q,
-            v,
-            force: force[0],
-            stiffness: node[0] + node[1] + node[2],
-            contact: st[0],
-        });
+    let t = Trajectory {
+        p,
+        table,
+        steps_per_mesh,
+        total_steps,
+        every,
     };
-    emit(0, q[0], v[0], &table[0..NODE_STRIDE], &mut f);
-    for k in 0..total_steps {
-        let nodes = kernel::step_nodes(&table, k % steps_per_mesh);
-        kernel::rk4_step::<f64, 3, 1>(&mut q, &mut v, nodes, &bp, h, sixth);
-        if (k + 1) % every.max(1) == 0 {
-            emit(k + 1, q[0], v[0], nodes[2], &mut f);
+    match sys.map_or(1, |s| s.dof) {
+        0 | 1 => t.run::<1>(&SystemParams::default(), f),
+        2 => t.run::<2>(sys.unwrap(), f),
+        3 => t.run::<3>(sys.unwrap(), f),
+        4 => t.run::<4>(sys.unwrap(), f),
+        _ => t.run::<5>(sys.unwrap(), f),
+    }
+}
+
+struct Trajectory<'a> {
+    p: &'a LaneParams<f64>,
+    table: &'a [f64],
+    steps_per_mesh: u32,
+    total_steps: u32,
+    every: u32,
+}
+
+impl Trajectory<'_> {
+    fn run<const D: usize>(&self, sys: &SystemParams<f64>, mut f: impl FnMut(Sample)) {
+        let p = self.p;
+        let bp = BlockParams::<f64, 1>::new(std::slice::from_ref(p));
+        let sp = BlockSystem::<f64, 1>::new(std::slice::from_ref(sys));
+        let (mut q, mut v) = ([p.dte0_um], [p.velocity0]);
+        let mut xs = [[0.0]; crate::model::layout::MAX_DOF];
+        let mut us = xs;
+        for e in 1..D {
+            (xs[e][0], us[e][0]) = (sys.coord0[e], sys.rate0[e]);
+        }
+        let (h, sixth) = kernel::step_sizes::<f64>(self.steps_per_mesh);
+        // The kernel table: 2M + 1 nodes (node 2M repeats node 0).
+        let table: Vec<f64> = self
+            .table
+            .iter()
+            .chain(&self.table[..NODE_STRIDE])
+            .copied()
+            .collect();
+        let emit = |k: u32, q: f64, v: f64, node: &[f64], f: &mut dyn FnMut(Sample)| {
+            let (force, st) = kernel::observe::<f64, 3, 1>(&[q], node, &bp);
+            f(Sample {
+                step: k,
+                q,
+                v,
+                force: force[0],
+                stiffness: node[0] + node[1] + node[2],
+                contact: st[0],
+            });
+        };
+        emit(0, q[0], v[0], &table[0..NODE_STRIDE], &mut f);
+        for k in 0..self.total_steps {
+            let nodes = kernel::step_nodes(&table, k % self.steps_per_mesh);
+            if D == 1 {
+                kernel::rk4_step::<f64, 3, 1>(&mut q, &mut v, nodes, &bp, h, sixth);
+            } else {
+                (xs[0], us[0]) = (q, v);
+                kernel::sys_rk4_step::<f64, 3, D, 1>(&mut xs, &mut us, nodes, &bp, &sp, h, sixth);
+                (q, v) = (xs[0], us[0]);
+            }
+            if (k + 1) % self.every.max(1) == 0 {
+                emit(k + 1, q[0], v[0], nodes[2], &mut f);
+            }
         }
     }
 }

@@ -4,11 +4,11 @@ use super::layout::LaneParams;
 use super::metrics::{finalize, Metrics};
 use super::operating::OperatingPoint;
 use super::pair_model::{NodeTable, PairModel};
-use super::schedule::{e_fold_cycles, Schedule};
+use super::schedule::Schedule;
 use super::spec::CaseFile;
 use crate::error::Result;
 use crate::integrators::Batch;
-use crate::model::layout::LaneState;
+use crate::model::layout::{LaneState, SystemParams, SystemState};
 use std::path::Path;
 
 /// One case ready to integrate.
@@ -37,10 +37,11 @@ impl Case {
         let pair = PairModel::from_case(&file)?;
         let point = OperatingPoint::from_spec(&file.spec, pair.geometry.backlash_m * 1e6)?;
         let ratio = point.speed_ratio(&pair);
+        let step_ratio = pair.step_speed_ratio(ratio);
         let schedule = Schedule::resolve(
             &file.spec.integration,
-            ratio,
-            e_fold_cycles(ratio, point.damping_ratio),
+            step_ratio,
+            pair.e_fold_cycles(ratio, point.damping_ratio),
         )?;
         let nodes = pair.node_table(schedule.steps_per_mesh)?;
         Ok(Self {
@@ -55,7 +56,9 @@ impl Case {
     /// Warnings about the schedule: a transient shorter than the free response needs to
     /// decay ([`Schedule::transient_warning`]).
     pub fn warnings(&self) -> Vec<String> {
-        let e = e_fold_cycles(self.point.speed_ratio(&self.pair), self.point.damping_ratio);
+        let e = self
+            .pair
+            .e_fold_cycles(self.point.speed_ratio(&self.pair), self.point.damping_ratio);
         self.schedule.transient_warning(e).into_iter().collect()
     }
 
@@ -64,18 +67,24 @@ impl Case {
         self.point.lane_params(&self.pair, &self.nodes, 0)
     }
 
+    /// The lane's lumped system parameters (`[system]` with extra coordinates), else `None`.
+    pub fn system_lane(&self) -> Option<SystemParams<f64>> {
+        self.point.system_params(&self.pair, &self.lane())
+    }
+
     /// A one-lane batch.
     pub fn batch(&self) -> Batch {
         Batch {
             schedule: self.schedule,
             tables: vec![self.nodes.clone()],
             lanes: vec![self.lane()],
-            systems: Vec::new(),
+            systems: self.system_lane().into_iter().collect(),
         }
     }
 
-    /// Metrics of a final state of this case's lane.
-    pub fn metrics(&self, s: &LaneState<f64>) -> Metrics {
+    /// Metrics of a final state of this case's lane (`sys`: its system state, for a case
+    /// with a `[system]`).
+    pub fn metrics(&self, s: &LaneState<f64>, sys: Option<&SystemState<f64>>) -> Metrics {
         let mut m = finalize(
             s,
             &self.lane(),
@@ -88,6 +97,9 @@ impl Case {
             &self.pair,
             self.point.normal_load_n(&self.pair),
         );
+        if let (Some(r), Some(st)) = (&self.pair.system, sys) {
+            m.set_system(r, st);
+        }
         m
     }
 }

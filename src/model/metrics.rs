@@ -85,6 +85,25 @@ pub struct Metrics {
     pub max_tooth_force_n: f64,
     /// ISO 6336-1 Method B K_v (with an `[iso6336]` table).
     pub iso6336: Option<IsoKv>,
+    /// Shaft and bearing loads of a lane with a `[system]` (None: the SDOF).
+    pub system: Option<SystemMetrics>,
+}
+
+/// Loads in the shafts and bearings of a lumped system over the record window (from the
+/// element-force extremes the kernels accumulate; each `None` where the element is not
+/// modelled).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct SystemMetrics {
+    /// Largest |force| in the pinion bearing along the line of action \[N\].
+    pub pinion_bearing_force_max_n: Option<f64>,
+    /// Largest |force| in the wheel bearing \[N\].
+    pub wheel_bearing_force_max_n: Option<f64>,
+    /// Half the peak-to-peak torque of the input shaft \[N·m\].
+    pub input_shaft_torque_amp_nm: Option<f64>,
+    /// Half the peak-to-peak torque of the output shaft \[N·m\].
+    pub output_shaft_torque_amp_nm: Option<f64>,
+    /// Mesh strain-energy fraction of the mesh-dominant mode (the `natural_frequency_hz` one).
+    pub mesh_mode_energy_fraction: f64,
 }
 
 /// One metric column: its description, whether it describes the response (empty/null when the
@@ -337,7 +356,44 @@ pub const METRICS: &[MetricColumn] = &[
                 .map_or(Cell::Empty, |i| Cell::Text(i.range.as_str().to_string()))
         },
     },
+    num(
+        "pinion_bearing_force_max_n",
+        "max pinion bearing force [N]",
+        "largest |force| in the pinion bearing along the line of action (`[system]` with a pinion bearing; empty otherwise)",
+        |m| sys_cell(m, |s| s.pinion_bearing_force_max_n),
+    ),
+    num(
+        "wheel_bearing_force_max_n",
+        "max wheel bearing force [N]",
+        "largest |force| in the wheel bearing along the line of action (`[system]` with a wheel bearing; empty otherwise)",
+        |m| sys_cell(m, |s| s.wheel_bearing_force_max_n),
+    ),
+    num(
+        "input_shaft_torque_amp_nm",
+        "input shaft torque amplitude [N·m]",
+        "half the peak-to-peak torque of the input shaft (`[system]` with an input shaft; empty otherwise)",
+        |m| sys_cell(m, |s| s.input_shaft_torque_amp_nm),
+    ),
+    num(
+        "output_shaft_torque_amp_nm",
+        "output shaft torque amplitude [N·m]",
+        "half the peak-to-peak torque of the output shaft (`[system]` with an output shaft; empty otherwise)",
+        |m| sys_cell(m, |s| s.output_shaft_torque_amp_nm),
+    ),
+    MetricColumn {
+        response: false,
+        ..num(
+            "mesh_mode_energy_fraction",
+            "mesh energy fraction of the f_n mode",
+            "share of the mesh spring in the strain energy of the mode at f_n (the mesh-dominant mode of a `[system]`; empty for the SDOF, where it is 1)",
+            |m| m.system.map_or(Cell::Empty, |s| Cell::Num(s.mesh_mode_energy_fraction)),
+        )
+    },
 ];
+
+fn sys_cell(m: &Metrics, f: impl Fn(&SystemMetrics) -> Option<f64>) -> Cell {
+    m.system.as_ref().and_then(f).map_or(Cell::Empty, Cell::Num)
+}
 
 /// The metric column named `name`.
 pub fn metric(name: &str) -> Option<&'static MetricColumn> {
@@ -432,6 +488,7 @@ pub fn finalize(
         pitch_line_velocity_m_s: f64::NAN,
         max_tooth_force_n: f64::NAN,
         iso6336: None,
+        system: None,
     }
 }
 
@@ -464,6 +521,37 @@ impl Metrics {
         self.pitch_line_velocity_m_s = pinion_speed_rad_s * pair.geometry.reference_radius_m[0];
         self.max_tooth_force_n = self.dynamic_factor * normal_load_n;
         self.iso6336 = pair.iso6336.map(|i| i.kv(rpm, normal_load_n));
+    }
+
+    /// Fills [`Metrics::system`] from a system lane's final state (φ in µm of k_m deflection
+    /// back to N and N·m).
+    pub fn set_system(
+        &mut self,
+        sys: &super::SystemResolution,
+        state: &super::layout::SystemState<f64>,
+    ) {
+        use super::system::Element;
+        let km = sys.model.elements[0].stiffness;
+        let mut out = SystemMetrics {
+            mesh_mode_energy_fraction: sys.modes.mesh_dominant().mesh_energy_fraction,
+            ..Default::default()
+        };
+        for (e, el) in sys.model.elements.iter().enumerate().skip(1) {
+            let to = el.to_um * km / 1e12;
+            let (lo, hi) = (state.force_min[e] * to, state.force_max[e] * to);
+            match el.element {
+                Element::PinionBearing => {
+                    out.pinion_bearing_force_max_n = Some(lo.abs().max(hi.abs()))
+                }
+                Element::WheelBearing => {
+                    out.wheel_bearing_force_max_n = Some(lo.abs().max(hi.abs()))
+                }
+                Element::InputShaft => out.input_shaft_torque_amp_nm = Some(0.5 * (hi - lo)),
+                Element::OutputShaft => out.output_shaft_torque_amp_nm = Some(0.5 * (hi - lo)),
+                Element::Mesh => {}
+            }
+        }
+        self.system = Some(out);
     }
 }
 

@@ -18,6 +18,9 @@ pub struct Mode {
     pub energy_fractions: Vec<(Element, f64)>,
     /// Modal damping ratio φᵀCφ / (2ω φᵀMφ) (the damping matrix projected on the mode).
     pub damping_ratio: f64,
+    /// dξ_mode/dξ_mesh: the modal damping ratio is linear in the element ratios, so at another
+    /// mesh damping ratio ξ' it is `damping_ratio + (ξ' − ξ)·mesh_damping_sensitivity`.
+    pub mesh_damping_sensitivity: f64,
     /// Mode shape over the free physical coordinates (largest |component| = 1).
     pub shape: Vec<(Dof, f64)>,
 }
@@ -62,13 +65,16 @@ pub fn modal_analysis(sys: &SystemModel) -> ModalAnalysis {
     let free: Vec<usize> = (0..sys.dofs.len())
         .filter(|&i| sys.masses[i].is_finite())
         .collect();
-    let pick = |a: &DMatrix<f64>| DMatrix::from_fn(free.len(), free.len(), |i, j| a[(free[i], free[j])]);
+    let pick =
+        |a: &DMatrix<f64>| DMatrix::from_fn(free.len(), free.len(), |i, j| a[(free[i], free[j])]);
     let m = pick(&sys.mass_matrix());
     let k = pick(&sys.stiffness_matrix());
     let c = pick(&sys.damping_matrix());
     let s = DVector::from_iterator(free.len(), (0..free.len()).map(|i| 1.0 / m[(i, i)].sqrt()));
     let a = DMatrix::from_fn(free.len(), free.len(), |i, j| s[i] * k[(i, j)] * s[j]);
     let eig = SymmetricEigen::new(a);
+    // Mesh damping per unit ξ_mesh: c_0/ξ = 2√(k_m m_e).
+    let c0_unit = 2.0 * (sys.elements[0].stiffness * sys.mesh_damping_mass_kg).sqrt();
     let scale = eig.eigenvalues.iter().fold(0.0f64, |x, &l| x.max(l.abs()));
     let mut rigid = 0;
     let mut modes = Vec::new();
@@ -78,7 +84,10 @@ pub fn modal_analysis(sys: &SystemModel) -> ModalAnalysis {
             continue;
         }
         let w = lambda.sqrt();
-        let phi = DVector::from_iterator(free.len(), (0..free.len()).map(|i| s[i] * eig.eigenvectors[(i, n)]));
+        let phi = DVector::from_iterator(
+            free.len(),
+            (0..free.len()).map(|i| s[i] * eig.eigenvectors[(i, n)]),
+        );
         // Element deformations r = B φ over all coordinates (fixed ones are 0).
         let mut full = vec![0.0; sys.dofs.len()];
         for (i, &f) in free.iter().enumerate() {
@@ -94,6 +103,7 @@ pub fn modal_analysis(sys: &SystemModel) -> ModalAnalysis {
             })
             .collect();
         let total: f64 = energies.iter().sum();
+        let r0: f64 = sys.b[0].iter().zip(&full).map(|(b, u)| b * u).sum();
         let fractions: Vec<(Element, f64)> = sys
             .elements
             .iter()
@@ -102,12 +112,15 @@ pub fn modal_analysis(sys: &SystemModel) -> ModalAnalysis {
             .collect();
         let phi_m = (phi.transpose() * &m * &phi)[(0, 0)];
         let phi_c = (phi.transpose() * &c * &phi)[(0, 0)];
-        let big = phi.iter().fold(0.0f64, |x, &v| if v.abs() > x.abs() { v } else { x });
+        let big = phi
+            .iter()
+            .fold(0.0f64, |x, &v| if v.abs() > x.abs() { v } else { x });
         modes.push(Mode {
             frequency_hz: w / (2.0 * PI),
             mesh_energy_fraction: fractions[0].1,
             energy_fractions: fractions,
             damping_ratio: phi_c / (2.0 * w * phi_m),
+            mesh_damping_sensitivity: c0_unit * r0 * r0 / (2.0 * w * phi_m),
             shape: free
                 .iter()
                 .zip(phi.iter())

@@ -176,6 +176,24 @@ impl OperatingPoint {
         self.load_n_per_mm * pair.geometry.spec.face_width_mm
     }
 
+    /// The lumped-system parameters of this point on `pair` for its lane `lane` (from
+    /// [`lane_params`](Self::lane_params)): `None` for an SDOF pair.
+    pub fn system_params(
+        &self,
+        pair: &PairModel,
+        lane: &LaneParams<f64>,
+    ) -> Option<super::layout::SystemParams<f64>> {
+        pair.system.as_ref().map(|s| {
+            s.model.lane(
+                self.mesh_frequency_hz(pair),
+                self.normal_load_n(pair),
+                self.damping_ratio,
+                lane.dte0_um,
+                lane.velocity0,
+            )
+        })
+    }
+
     /// The lane parameters of this point on `pair` with node table `nodes` (index `table`).
     pub fn lane_params(&self, pair: &PairModel, nodes: &NodeTable, table: u32) -> LaneParams<f64> {
         let omega = self.speed_ratio(pair);

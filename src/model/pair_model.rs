@@ -5,8 +5,8 @@ use super::layout::NODE_STRIDE;
 use super::mass::{resolve_mass, MassResolution, MassSource};
 use super::modes::{modal_analysis, ModalAnalysis};
 use super::spec::DynamicsSpec;
-use super::system::{PairInputs, SystemModel};
 use super::spec::{CaseFile, StiffnessModel};
+use super::system::{PairInputs, SystemModel};
 use crate::error::{require_positive, Error, Result};
 use crate::geometry::{MaterialSpec, PairGeometry, PairSpec};
 use crate::stiffness::{
@@ -135,8 +135,14 @@ fn resolve_system(
         return Ok((resolve_mass(d, k_m, geometry.base_radius_m, blanks)?, None));
     };
     for (given, key) in [
-        (d.natural_frequency_hz.is_some(), "dynamics.natural_frequency_hz"),
-        (d.equivalent_mass_kg.is_some(), "dynamics.equivalent_mass_kg"),
+        (
+            d.natural_frequency_hz.is_some(),
+            "dynamics.natural_frequency_hz",
+        ),
+        (
+            d.equivalent_mass_kg.is_some(),
+            "dynamics.equivalent_mass_kg",
+        ),
     ] {
         if given {
             return Err(Error::input(
@@ -179,7 +185,9 @@ fn resolve_system(
             base_radius_m: geometry.base_radius_m,
             blank_mass_kg: blank_mass,
             mean_stiffness_n_per_m: k_m,
-            damping_ratio: d.damping_ratio.unwrap_or(super::spec::DEFAULT_DAMPING_RATIO),
+            damping_ratio: d
+                .damping_ratio
+                .unwrap_or(super::spec::DEFAULT_DAMPING_RATIO),
         },
     )?;
     let modes = modal_analysis(&model);
@@ -430,9 +438,42 @@ impl PairModel {
         s
     }
 
-    /// Natural frequency f_n \[Hz\].
+    /// Natural frequency f_n \[Hz\] (with a `[system]`: its mesh-dominant mode).
     pub fn natural_frequency_hz(&self) -> f64 {
         self.mass.natural_frequency_hz
+    }
+
+    /// The speed ratio that sets the RK4 step count at speed ratio Ω: Ω itself for the SDOF,
+    /// f_mesh / f_highest with a `[system]` (its stiffest mode must be resolved too).
+    pub fn step_speed_ratio(&self, speed_ratio: f64) -> f64 {
+        match &self.system {
+            None => speed_ratio,
+            Some(s) => {
+                let top = s
+                    .modes
+                    .modes
+                    .iter()
+                    .fold(0.0f64, |x, m| x.max(m.frequency_hz));
+                speed_ratio * self.natural_frequency_hz() / top.max(self.natural_frequency_hz())
+            }
+        }
+    }
+
+    /// Mesh cycles per e-fold of the slowest free decay at speed ratio Ω and mesh damping
+    /// ratio ξ: Ω/(2πξ) for the SDOF; with a `[system]` the largest f_mesh/(2π ξ_i f_i) over
+    /// its modes (modal damping ratios ξ_i at this ξ).
+    pub fn e_fold_cycles(&self, speed_ratio: f64, damping_ratio: f64) -> f64 {
+        match &self.system {
+            None => super::e_fold_cycles(speed_ratio, damping_ratio),
+            Some(s) => {
+                let xi0 = s.model.elements[0].damping_ratio;
+                let f_mesh = speed_ratio * self.natural_frequency_hz();
+                s.modes.modes.iter().fold(0.0f64, |e, m| {
+                    let xi = m.damping_ratio + (damping_ratio - xi0) * m.mesh_damping_sensitivity;
+                    e.max(super::e_fold_cycles(f_mesh / m.frequency_hz, xi))
+                })
+            }
+        }
     }
 
     /// Mesh frequency \[Hz\] at pinion speed ω1 \[rad/s\]: z1·ω1/(2π).

@@ -29,9 +29,9 @@
 //! `[system]` (or with rigid shafts and bearings: no stiffness given), G = 1/m_e and the model
 //! is the seed's SDOF, integrated by the SDOF kernel itself.
 //!
-//! Damping: every element e has c_e = 2ξ_e √(k_e/G_ee) (ξ_e: the element's damping ratio
-//! against its own effective mass 1/G_ee); for the mesh ξ is `[dynamics] damping_ratio` and
-//! 1/G_00 is m_e of the blanks when the bearings are rigid, so the mesh damping is the SDOF's.
+//! Damping: the mesh keeps the SDOF's c_0 = 2ξ√(k_m m_e) (ξ = `[dynamics] damping_ratio`, m_e
+//! of the pinion and wheel inertias); a shaft or bearing e has c_e = 2ξ_e √(k_e/G_ee) (ξ_e its
+//! damping ratio against its own effective mass 1/G_ee).
 
 use super::layout::{SystemParams, MAX_DOF};
 use crate::error::{require_non_negative, require_positive, Error, Result};
@@ -165,6 +165,9 @@ pub struct SystemModel {
     pub elements: Vec<ElementModel>,
     /// B: row e is element e's deformation per physical coordinate.
     pub b: Vec<Vec<f64>>,
+    /// m_e of the pinion and wheel inertias, J1 J2/(J1 r_b2² + J2 r_b1²) \[kg\]: the mesh damping
+    /// is the SDOF's, c_0 = 2ξ√(k_m m_e), whatever surrounds the mesh.
+    pub mesh_damping_mass_kg: f64,
 }
 
 /// The inputs of [`SystemModel::resolve`] that come from the pair.
@@ -186,7 +189,11 @@ fn ratio(field: &str, x: Option<f64>) -> Result<f64> {
     let x = x.unwrap_or(DEFAULT_ELEMENT_DAMPING_RATIO);
     require_non_negative(field, x)?;
     if x >= 1.0 {
-        return Err(Error::input(field, x, "must be < 1 (an underdamped element)"));
+        return Err(Error::input(
+            field,
+            x,
+            "must be < 1 (an underdamped element)",
+        ));
     }
     Ok(x)
 }
@@ -252,7 +259,11 @@ impl SystemModel {
         let shaft_out = s.output_shaft_stiffness_nm_per_rad;
         let need = |field: &str, v: Option<f64>, shaft: &str| {
             v.ok_or_else(|| {
-                Error::input(field, "(missing)", format!("required with {shaft} (may be inf)"))
+                Error::input(
+                    field,
+                    "(missing)",
+                    format!("required with {shaft} (may be inf)"),
+                )
             })
         };
         let motor = match shaft_in {
@@ -294,7 +305,11 @@ impl SystemModel {
         for g in 0..2 {
             let field = format!("system.bearing_stiffness_n_per_um[{g}]");
             if !(kb[g] > 0.0) {
-                return Err(Error::input(field, kb[g], "must be > 0 (inf: a rigid bearing)"));
+                return Err(Error::input(
+                    field,
+                    kb[g],
+                    "must be > 0 (inf: a rigid bearing)",
+                ));
             }
             require_non_negative(&format!("system.bearing_clearance_um[{g}]"), cl[g])?;
             if kb[g].is_finite() {
@@ -381,6 +396,7 @@ impl SystemModel {
             masses,
             elements,
             b,
+            mesh_damping_mass_kg: super::equivalent_mass(j, p.base_radius_m),
         })
     }
 
@@ -409,16 +425,20 @@ impl SystemModel {
         b.transpose() * k * b
     }
 
-    /// Element damping coefficients c_e = 2ξ_e √(k_e/G_ee) \[N·s/m or N·m·s/rad\], with the
-    /// mesh's ξ = `mesh_damping_ratio`.
+    /// Element damping coefficients \[N·s/m or N·m·s/rad\]: the mesh's c_0 = 2ξ√(k_m m_e)
+    /// with ξ = `mesh_damping_ratio` (the SDOF's, [`Self::mesh_damping_mass_kg`]); a shaft's or
+    /// bearing's c_e = 2ξ_e √(k_e/G_ee) (its own effective mass 1/G_ee).
     pub fn damping_coefficients(&self, mesh_damping_ratio: f64) -> Vec<f64> {
         let g = self.element_gain();
         self.elements
             .iter()
             .enumerate()
             .map(|(e, el)| {
-                let xi = if e == 0 { mesh_damping_ratio } else { el.damping_ratio };
-                2.0 * xi * (el.stiffness / g[(e, e)]).sqrt()
+                if e == 0 {
+                    2.0 * mesh_damping_ratio * (el.stiffness * self.mesh_damping_mass_kg).sqrt()
+                } else {
+                    2.0 * el.damping_ratio * (el.stiffness / g[(e, e)]).sqrt()
+                }
             })
             .collect()
     }

@@ -13,7 +13,7 @@ use super::keys::{input_column, Role, SpeedKind, ValueKind};
 use super::plan::{Direction, Plan};
 use super::spec::{AxisValue, Continuation};
 use crate::model::columns::{Cell, ColumnInfo, ColumnKind};
-use crate::model::layout::{LaneParams, LaneState};
+use crate::model::layout::{LaneParams, LaneState, SystemState};
 use crate::model::{finalize, metric, Metrics, METRICS};
 
 /// `point_id`: the point's mixed-radix grid index.
@@ -208,6 +208,7 @@ impl ResultRow {
         direction: Option<Direction>,
         lane: &LaneParams<f64>,
         state: &LaneState<f64>,
+        sys: Option<&SystemState<f64>>,
     ) -> Self {
         let (combo, op) = plan.point(point);
         let f_mesh = op.mesh_frequency_hz(&combo.pair);
@@ -223,6 +224,9 @@ impl ResultRow {
             &combo.pair,
             op.normal_load_n(&combo.pair),
         );
+        if let (Some(r), Some(st)) = (&combo.pair.system, sys) {
+            m.set_system(r, st);
+        }
         let idx = plan.indices(point);
         let mut inputs = Vec::new();
         let mut speed_in_rad_s = false;

@@ -9,7 +9,7 @@ use super::plan::{Direction, Plan};
 use super::spec::MapSpec;
 use crate::error::{Error, Result};
 use crate::export::maps::{ResonanceInfo, HYSTERESIS_PREFIX};
-use crate::model::layout::{LaneParams, LaneState};
+use crate::model::layout::{LaneParams, LaneState, SystemState};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 
@@ -32,8 +32,9 @@ pub fn row(
     direction: Option<Direction>,
     lane: &LaneParams<f64>,
     state: &LaneState<f64>,
+    sys: Option<&SystemState<f64>>,
 ) -> Vec<String> {
-    super::columns::ResultRow::new(plan, point, direction, lane, state).csv_cells()
+    super::columns::ResultRow::new(plan, point, direction, lane, state, sys).csv_cells()
 }
 
 /// The CSV bytes of a header and rows.

@@ -20,10 +20,9 @@
 
 use super::spec::{Axis, AxisValue, Continuation, Role, SweepFile};
 use crate::error::{Error, Result};
-use crate::model::layout::LaneParams;
+use crate::model::layout::{LaneParams, SystemParams};
 use crate::model::{
-    e_fold_cycles, inline_pair, read_toml_value, CaseFile, NodeTable, OperatingPoint, PairModel,
-    Schedule,
+    inline_pair, read_toml_value, CaseFile, NodeTable, OperatingPoint, PairModel, Schedule,
 };
 use sha2::{Digest, Sha256};
 use std::ops::Range;
@@ -262,6 +261,35 @@ impl Plan {
     pub fn lane(&self, point: usize) -> LaneParams<f64> {
         let (c, op) = self.point(point);
         op.lane_params(&c.pair, &self.tables[c.table as usize], c.table)
+    }
+
+    /// The lumped-system parameters of a grid point's lane `lane` (`None`: an SDOF pair).
+    pub fn system(&self, point: usize, lane: &LaneParams<f64>) -> Option<SystemParams<f64>> {
+        let (c, op) = self.point(point);
+        op.system_params(&c.pair, lane)
+    }
+
+    /// True when some pair of the plan has a lumped `[system]` (its batches carry systems).
+    pub fn has_systems(&self) -> bool {
+        self.combos.iter().any(|c| c.pair.system.is_some())
+    }
+
+    /// The system entries of a batch of lanes at `points` (empty without systems; an SDOF
+    /// lane among system lanes gets `dof` 1).
+    pub fn systems(&self, points: &[usize], lanes: &[LaneParams<f64>]) -> Vec<SystemParams<f64>> {
+        if !self.has_systems() {
+            return Vec::new();
+        }
+        points
+            .iter()
+            .zip(lanes)
+            .map(|(&p, l)| {
+                self.system(p, l).unwrap_or(SystemParams {
+                    dof: 1,
+                    ..Default::default()
+                })
+            })
+            .collect()
     }
 
     /// Number of work units.
@@ -622,7 +650,7 @@ fn resolve_schedule(
         if let Some(si) = speed_axis {
             apply_lane(&mut p, &axes[si], &axes[si].values[0]);
         }
-        min_ratio = min_ratio.min(p.speed_ratio(&c.pair));
+        min_ratio = min_ratio.min(c.pair.step_speed_ratio(p.speed_ratio(&c.pair)));
         if let Some(si) = speed_axis {
             apply_lane(
                 &mut p,
@@ -637,7 +665,7 @@ fn resolve_schedule(
                 .map(|v| v.num())
                 .fold(f64::INFINITY, f64::min)
         });
-        let e = e_fold_cycles(max_ratio, min_xi);
+        let e = c.pair.e_fold_cycles(max_ratio, min_xi);
         if e.is_finite() {
             slowest = slowest.max(e);
         } else {

@@ -16,7 +16,7 @@ use super::plan::Plan;
 use super::spec::Continuation;
 use crate::error::{Error, Result};
 use crate::integrators::{Batch, Control, Engine};
-use crate::model::layout::{status, LaneParams, LaneState};
+use crate::model::layout::{status, LaneParams, LaneState, SystemParams, SystemState};
 use crate::model::NodeTable;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use std::ops::Range;
@@ -948,8 +948,12 @@ fn progress_bar(show: bool, total: u64, plan: &Plan, chunks: usize) -> ProgressB
     bar
 }
 
-/// Lanes of a batch and their final states.
-type LanesAndStates = (Vec<LaneParams<f64>>, Vec<LaneState<f64>>);
+/// Lanes of a batch, their final states and (with systems) their final system states.
+type LanesAndStates = (
+    Vec<LaneParams<f64>>,
+    Vec<LaneState<f64>>,
+    Vec<SystemState<f64>>,
+);
 
 /// Integrates the units of one chunk; returns its result rows in unit order (each unit's rows
 /// in ascending point id).
@@ -975,37 +979,39 @@ pub fn run_chunk_full(
     ctl: &Control,
 ) -> Result<ChunkRows> {
     let count = super::poincare::count(plan)?;
-    let mut run =
-        |lanes: Vec<LaneParams<f64>>, tables: &mut Vec<NodeTable>| -> Result<LanesAndStates> {
-            let batch = Batch {
-                schedule: plan.schedule,
-                tables: std::mem::take(tables),
-                lanes,
-                systems: Vec::new(),
-            };
-            let out = engine.run(&batch, ctl);
-            *tables = batch.tables;
-            let states = out?;
-            if states.len() != batch.lanes.len() {
-                return Err(Error::Other(format!(
-                    "engine returned {} states for {} lanes",
-                    states.len(),
-                    batch.lanes.len()
-                )));
-            }
-            Ok((batch.lanes, states))
+    let mut run = |lanes: Vec<LaneParams<f64>>,
+                   systems: Vec<SystemParams<f64>>,
+                   tables: &mut Vec<NodeTable>|
+     -> Result<LanesAndStates> {
+        let batch = Batch {
+            schedule: plan.schedule,
+            tables: std::mem::take(tables),
+            lanes,
+            systems,
         };
+        let out = engine.run_systems(&batch, ctl);
+        *tables = batch.tables;
+        let (states, sys) = out?;
+        if states.len() != batch.lanes.len() || sys.len() != batch.systems.len() {
+            return Err(Error::Other(format!(
+                "engine returned {} states ({} system states) for {} lanes ({} systems)",
+                states.len(),
+                sys.len(),
+                batch.lanes.len(),
+                batch.systems.len()
+            )));
+        }
+        Ok((batch.lanes, states, sys))
+    };
     if plan.continuation == Continuation::None {
-        let lanes: Vec<_> = units
-            .clone()
-            .map(|u| plan.lane(plan.unit(u).first_point))
-            .collect();
-        let (lanes, states) = run(lanes, tables)?;
+        let points: Vec<usize> = units.clone().map(|u| plan.unit(u).first_point).collect();
+        let lanes: Vec<_> = points.iter().map(|&p| plan.lane(p)).collect();
+        let systems = plan.systems(&points, &lanes);
+        let (lanes, states, sys) = run(lanes, systems, tables)?;
         let mut rows = Vec::with_capacity(lanes.len());
         let mut samples = Vec::new();
-        for (u, (l, s)) in units.zip(lanes.iter().zip(&states)) {
-            let p = plan.unit(u).first_point;
-            rows.push(output::row(plan, p, None, l, s));
+        for (i, (&p, (l, s))) in points.iter().zip(lanes.iter().zip(&states)).enumerate() {
+            rows.push(output::row(plan, p, None, l, s, sys.get(i)));
             samples.extend(super::poincare::rows(plan, count, p, None, l, s));
         }
         return Ok((rows, samples));
@@ -1014,26 +1020,43 @@ pub fn run_chunk_full(
     let marches: Vec<Vec<usize>> = us.iter().map(|u| u.march()).collect();
     let mut rows: Vec<Vec<Vec<String>>> = vec![Vec::with_capacity(plan.speeds); us.len()];
     let mut samples: Vec<Vec<Vec<Vec<String>>>> = vec![Vec::with_capacity(plan.speeds); us.len()];
-    // Carried state per line: (x_d [µm], v [µm per mesh period], f_mesh [Hz]).
-    let mut carry: Vec<Option<(f64, f64, f64)>> = vec![None; us.len()];
+    // Carried state per line: (x_d [µm], v [µm per mesh period], f_mesh [Hz], the system's
+    // coordinates and rates).
+    type Carry = (f64, f64, f64, Option<SystemState<f64>>);
+    let mut carry: Vec<Option<Carry>> = vec![None; us.len()];
     for s in 0..plan.speeds {
         let mut lanes = Vec::with_capacity(us.len());
         let mut fm = Vec::with_capacity(us.len());
-        for (i, m) in marches.iter().enumerate() {
-            let point = m[s];
+        let points: Vec<usize> = marches.iter().map(|m| m[s]).collect();
+        for (i, &point) in points.iter().enumerate() {
             let mut lane = plan.lane(point);
             let (c, op) = plan.point(point);
             let f = op.mesh_frequency_hz(&c.pair);
-            if let Some((q, v, f_prev)) = carry[i] {
+            if let Some((q, v, f_prev, _)) = carry[i] {
                 lane.dte0_um = q;
                 lane.velocity0 = v * f_prev / f;
             }
             lanes.push(lane);
             fm.push(f);
         }
-        let (lanes, states) = run(lanes, tables)?;
+        let mut systems = plan.systems(&points, &lanes);
+        for (i, sp) in systems.iter_mut().enumerate() {
+            if let Some((_, _, f_prev, Some(st))) = carry[i] {
+                // The extra coordinates continue too; rates per mesh period rescale with f_mesh.
+                sp.coord0 = st.coord;
+                sp.rate0 = st.rate.map(|r| r * f_prev / fm[i]);
+            }
+        }
+        let (lanes, states, sys) = run(lanes, systems, tables)?;
         for (i, (l, st)) in lanes.iter().zip(&states).enumerate() {
-            rows[i].push(output::row(plan, marches[i][s], us[i].direction, l, st));
+            rows[i].push(output::row(
+                plan,
+                marches[i][s],
+                us[i].direction,
+                l,
+                st,
+                sys.get(i),
+            ));
             samples[i].push(super::poincare::rows(
                 plan,
                 count,
@@ -1043,7 +1066,7 @@ pub fn run_chunk_full(
                 st,
             ));
             carry[i] = (st.status == status::OK && st.q.is_finite() && st.v.is_finite())
-                .then_some((st.q, st.v, fm[i]));
+                .then_some((st.q, st.v, fm[i], sys.get(i).copied()));
         }
     }
     for (i, u) in us.iter().enumerate() {
@@ -1189,24 +1212,25 @@ pub fn estimate(plan: &Plan, engine: &mut dyn Engine, shard: (usize, usize)) -> 
         },
         tables: plan.tables.clone(),
         lanes: lanes[..1].to_vec(),
-        systems: Vec::new(),
+        systems: plan.systems(&picks[..1], &lanes[..1]),
     };
     engine.run(&warm, &ctl)?;
     let batch = Batch {
         schedule,
         tables: warm.tables,
+        systems: plan.systems(&picks, &lanes),
         lanes,
-        systems: Vec::new(),
     };
     let t = Instant::now();
-    let states = engine.run(&batch, &ctl)?;
+    let (states, sys) = engine.run_systems(&batch, &ctl)?;
     let dt = t.elapsed().as_secs_f64().max(1e-6);
     let rate = batch.lane_steps() as f64 / dt;
     let direction = (plan.continuation == Continuation::Both).then_some(super::plan::Direction::Up);
     let sample: Vec<Vec<String>> = picks
         .iter()
         .zip(batch.lanes.iter().zip(&states))
-        .map(|(&p, (l, s))| output::row(plan, p, direction, l, s))
+        .enumerate()
+        .map(|(i, (&p, (l, s)))| output::row(plan, p, direction, l, s, sys.get(i)))
         .collect();
     let bytes = csv_bytes(&header, &sample)?.len() as u64 - header_bytes;
     est.calibration = [batch.lanes.len() as u64, schedule.total_steps()];

@@ -22,7 +22,7 @@ fn final_q(m: u32, varying: bool, p: LaneParams<f64>) -> f64 {
         ..p
     };
     let mut q = 0.0;
-    trajectory(&p, &t.data, m, 8 * m, 8 * m, |s| q = s.q);
+    trajectory(&p, None, &t.data, m, 8 * m, 8 * m, |s| q = s.q);
     q
 }
 

@@ -96,7 +96,7 @@ fn free_vibration_error(m: u32) -> f64 {
     let p = lane(omega, xi, f, 5.0, 0.0, f + x0, 0.0);
     let cycles = 4;
     let mut err: f64 = 0.0;
-    trajectory(&p, &table.data, m, cycles * m, 1, |s| {
+    trajectory(&p, None, &table.data, m, cycles * m, 1, |s| {
         let tau = s.step as f64 / m as f64;
         err = err.max((s.q - free_vibration(omega, xi, f, x0, tau)).abs());
     });

@@ -546,7 +546,7 @@ fn diverged_lanes_have_empty_metrics() {
         max_um: f64::NAN,
         ..Default::default()
     };
-    let cells = gearsweep::sweep::output::row(&plan, 3, None, &plan.lane(3), &state);
+    let cells = gearsweep::sweep::output::row(&plan, 3, None, &plan.lane(3), &state, None);
     let cell: HashMap<&str, &str> = cols
         .iter()
         .map(|c| c.as_str())

@@ -130,9 +130,9 @@ impl Engine for GpuEngine {
                     .into(),
             ));
         }
-        let states = self
-            .runner
-            .run(&self.ctx.device, &self.ctx.queue, &self.kernel, batch, ctl)?;
+        let states =
+            self.runner
+                .run(&self.ctx.device, &self.ctx.queue, &self.kernel, batch, ctl)?;
         Ok((states, vec![Default::default(); batch.systems.len()]))
     }
 }
