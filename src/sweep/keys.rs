@@ -154,6 +154,27 @@ macro_rules! key {
 use Role::{Lane, PairFile, Speed as SpeedRole, Structural};
 use ValueKind::{IntPair, Number, Pair, Path as PathKind};
 
+const PINION_BEARING_K: ColumnInfo = col(
+    "pinion_bearing_stiffness_n_per_um",
+    "pinion bearing stiffness [N/µm]",
+    "pinion bearing stiffness along the line of action",
+);
+const WHEEL_BEARING_K: ColumnInfo = col(
+    "wheel_bearing_stiffness_n_per_um",
+    "wheel bearing stiffness [N/µm]",
+    "wheel bearing stiffness along the line of action",
+);
+const PINION_BEARING_C: ColumnInfo = col(
+    "pinion_bearing_clearance_um",
+    "pinion bearing clearance [µm]",
+    "total radial clearance of the pinion bearing",
+);
+const WHEEL_BEARING_C: ColumnInfo = col(
+    "wheel_bearing_clearance_um",
+    "wheel bearing clearance [µm]",
+    "total radial clearance of the wheel bearing",
+);
+
 /// Every key a `[sweep]` table may name.
 pub const SWEEPABLE: &[KeyInfo] = &[
     key!(
@@ -531,6 +552,82 @@ pub const SWEEPABLE: &[KeyInfo] = &[
             "root relief length L_f [mm]",
             "root relief length on the path of contact, both gears"
         )],
+        Structural,
+        Number
+    ),
+    key!(
+        "system.motor_inertia_kg_m2",
+        [col(
+            "motor_inertia_kg_m2",
+            "motor inertia J_m [kg·m²]",
+            "motor (driving) inertia of `[system]`"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "system.load_inertia_kg_m2",
+        [col(
+            "load_inertia_kg_m2",
+            "load inertia J_L [kg·m²]",
+            "load (driven) inertia of `[system]`"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "system.input_shaft_stiffness_nm_per_rad",
+        [col(
+            "input_shaft_stiffness_nm_per_rad",
+            "input shaft stiffness [N·m/rad]",
+            "torsional stiffness of the motor–pinion shaft"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "system.output_shaft_stiffness_nm_per_rad",
+        [col(
+            "output_shaft_stiffness_nm_per_rad",
+            "output shaft stiffness [N·m/rad]",
+            "torsional stiffness of the wheel–load shaft"
+        )],
+        Structural,
+        Number
+    ),
+    key!(
+        "system.bearing_stiffness_n_per_um",
+        [PINION_BEARING_K, WHEEL_BEARING_K],
+        Structural,
+        Pair
+    ),
+    key!(
+        "system.bearing_stiffness_n_per_um[0]",
+        [PINION_BEARING_K],
+        Structural,
+        Number
+    ),
+    key!(
+        "system.bearing_stiffness_n_per_um[1]",
+        [WHEEL_BEARING_K],
+        Structural,
+        Number
+    ),
+    key!(
+        "system.bearing_clearance_um",
+        [PINION_BEARING_C, WHEEL_BEARING_C],
+        Structural,
+        Pair
+    ),
+    key!(
+        "system.bearing_clearance_um[0]",
+        [PINION_BEARING_C],
+        Structural,
+        Number
+    ),
+    key!(
+        "system.bearing_clearance_um[1]",
+        [WHEEL_BEARING_C],
         Structural,
         Number
     ),
