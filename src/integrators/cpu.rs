@@ -53,8 +53,8 @@ impl Engine for CpuEngine {
 
     fn run_systems(&mut self, batch: &Batch, ctl: &Control) -> Result<Finals> {
         match self.precision {
-            Precision::F64 => run_batch::<f64>(batch, ctl),
-            Precision::F32 => run_batch::<f32>(batch, ctl),
+            Precision::F64 => run_batch_full::<f64>(batch, ctl),
+            Precision::F32 => run_batch_full::<f32>(batch, ctl),
         }
     }
 }
@@ -77,7 +77,12 @@ pub fn simd_level() -> &'static str {
 const STEPS_PER_SLICE: u32 = 8192;
 
 /// Integrates every lane of `batch` in precision `T`; returns f64 final states in lane order.
-pub fn run_batch<T: Real>(batch: &Batch, ctl: &Control) -> Result<Finals> {
+pub fn run_batch<T: Real>(batch: &Batch, ctl: &Control) -> Result<Vec<LaneState<f64>>> {
+    run_batch_full::<T>(batch, ctl).map(|(s, _)| s)
+}
+
+/// [`run_batch`] with the final system states (one per lane of a batch with systems).
+pub fn run_batch_full<T: Real>(batch: &Batch, ctl: &Control) -> Result<Finals> {
     if simd_level() == "avx512f" {
         run_blocks::<T, BLOCK_AVX512>(batch, ctl)
     } else {

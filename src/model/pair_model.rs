@@ -162,6 +162,15 @@ fn resolve_system(
         None => blanks(),
     };
     if !sys.adds_dofs() {
+        if let Some(c) = sys.bearing_clearance_um {
+            if let Some(g) = (0..2).find(|&g| c[g] != 0.0) {
+                return Err(Error::input(
+                    format!("system.bearing_clearance_um[{g}]"),
+                    c[g],
+                    "a clearance needs a finite bearing stiffness (bearing_stiffness_n_per_um)",
+                ));
+            }
+        }
         let lumped = DynamicsSpec {
             inertia_kg_m2: Some(sys.lumped_inertia_kg_m2(j)?),
             ..d.clone()

@@ -19,6 +19,7 @@ mod run_dir;
 mod shard_merge;
 mod stiffness;
 mod sweep;
+mod system;
 mod views;
 mod views2;
 mod views3;

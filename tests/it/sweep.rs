@@ -342,7 +342,7 @@ fn continuation_jumps_at_different_speeds_up_and_down_and_matches_single_runs() 
         apply_overrides(&mut d, &sets).unwrap();
         let case = Case::resolve(CaseFile::from_value(d, &file).unwrap()).unwrap();
         let st = engine.run(&case.batch(), &Control::default()).unwrap();
-        let m = case.metrics(&st[0]);
+        let m = case.metrics(&st[0], None);
         let close = |col: &str, x: f64| {
             let want: f64 = r[col].parse().unwrap();
             assert!(
