@@ -1,5 +1,6 @@
 //! `gearsweep modes CASE.toml [--json] [--set KEY=VALUE]`: natural frequencies, mode shapes and
-//! mesh strain-energy fractions of the linearised system ([`gearsweep::report::modes`]).
+//! mesh strain-energy fractions of the linearised system ([`gearsweep::report::modes`]); a
+//! sweep file gives the modes of its base case.
 
 use gearsweep::model::{system::DEFAULT_MESH_ENERGY_THRESHOLD, Case, CaseFile};
 use std::path::PathBuf;
@@ -7,7 +8,8 @@ use std::path::PathBuf;
 /// Arguments of `gearsweep modes`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Case file, TOML (a `[system]` table adds shafts, drive inertias and bearings).
+    /// Case file, TOML (a `[system]` table adds shafts, drive inertias and bearings), or a
+    /// sweep file (its base case).
     pub file: PathBuf,
     /// Print exactly one JSON object on stdout instead of the summary.
     #[arg(long)]
@@ -19,11 +21,38 @@ pub struct Args {
 
 /// Runs `gearsweep modes`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let case = Case::resolve(CaseFile::load_with(
-        &args.file,
-        &args.sets,
-        &gearsweep::sweep::keys::bare_set_key,
-    )?)?;
+    // A sweep file's base case (its tables without [sweep] and [output]) has modes too.
+    let mut doc = gearsweep::model::read_toml_value(&args.file)?;
+    let swept = doc.as_table_mut().is_some_and(|t| {
+        let s = t.remove("sweep").is_some();
+        t.remove("output");
+        // The modes do not depend on the speed, which a sweep file may leave to its axes.
+        let op = t
+            .entry("operating")
+            .or_insert_with(|| toml::Value::Table(Default::default()));
+        if let Some(op) = op.as_table_mut() {
+            let speeds = ["pinion_speed_rad_s", "pinion_speed_rpm", "speed_ratio"];
+            if s && !speeds.iter().any(|k| op.contains_key(*k)) {
+                op.insert("speed_ratio".into(), toml::Value::Float(1.0));
+            }
+        }
+        s
+    });
+    let case = if swept {
+        gearsweep::model::apply_overrides_in(
+            &mut doc,
+            &args.sets,
+            Some(&args.file),
+            &gearsweep::sweep::keys::bare_set_key,
+        )?;
+        Case::resolve(CaseFile::from_value(doc, &args.file)?)?
+    } else {
+        Case::resolve(CaseFile::load_with(
+            &args.file,
+            &args.sets,
+            &gearsweep::sweep::keys::bare_set_key,
+        )?)?
+    };
     if args.json {
         println!(
             "{}",

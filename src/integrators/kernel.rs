@@ -96,6 +96,18 @@ impl<T: Real, const W: usize> BlockSystem<T, W> {
         }
     }
 
+    /// Elastic element forces k̂_e g_h(ρ_e) of coordinates 1..D (entry 0 untouched): what the
+    /// record window's extremes track (a bearing's contact state is its sign, exactly 0 in the
+    /// clearance).
+    #[inline(always)]
+    fn elastic_forces<const D: usize>(&self, x: &[[T; W]; MAX_DOF], out: &mut [[T; W]; MAX_DOF]) {
+        for e in 1..D {
+            for l in 0..W {
+                out[e][l] = self.k[e][l] * dead_zone(x[e][l], self.h[e][l]);
+            }
+        }
+    }
+
     /// Element forces φ_e = k̂_e g_h(ρ_e) + ĉ_e ρ_e' of coordinates 1..D (entry 0 untouched).
     #[inline(always)]
     fn element_forces<const D: usize>(
@@ -596,7 +608,7 @@ pub fn advance<T: Real, const S: usize, const D: usize, const W: usize>(
             begin_window(&mut lanes[l], q[l], f[l], st[l]);
         }
         if D > 1 {
-            sp.element_forces::<D>(&xs, &us, &mut fmin);
+            sp.elastic_forces::<D>(&xs, &mut fmin);
             fmax = fmin;
         }
     }
@@ -635,7 +647,7 @@ pub fn advance<T: Real, const S: usize, const D: usize, const W: usize>(
             } else {
                 step(&mut q, &mut v, &mut xs, &mut us, nodes);
                 let mut fe = [[T::ZERO; W]; MAX_DOF];
-                sp.element_forces::<D>(&xs, &us, &mut fe);
+                sp.elastic_forces::<D>(&xs, &mut fe);
                 for e in 1..D {
                     for l in 0..W {
                         fmin[e][l] = fmin[e][l].min2(fe[e][l]);

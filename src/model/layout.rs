@@ -298,9 +298,10 @@ pub struct SystemState<T> {
     pub coord: [T; MAX_DOF],
     /// ρ_e' (entry 0 unused).
     pub rate: [T; MAX_DOF],
-    /// Least element force φ_e (elastic + damping) in the record window \[µm of k_m deflection\].
+    /// Least elastic element force k̂_e g_h(ρ_e) in the record window \[µm of k_m deflection\]
+    /// (exactly 0 while a bearing is inside its clearance).
     pub force_min: [T; MAX_DOF],
-    /// Largest element force φ_e in the record window.
+    /// Largest elastic element force in the record window.
     pub force_max: [T; MAX_DOF],
 }
 }

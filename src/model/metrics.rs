@@ -102,8 +102,50 @@ pub struct SystemMetrics {
     pub input_shaft_torque_amp_nm: Option<f64>,
     /// Half the peak-to-peak torque of the output shaft \[N·m\].
     pub output_shaft_torque_amp_nm: Option<f64>,
+    /// Contact regime of the pinion bearing (bearings with a clearance only).
+    pub pinion_bearing_regime: Option<BearingRegime>,
+    /// Contact regime of the wheel bearing (bearings with a clearance only).
+    pub wheel_bearing_regime: Option<BearingRegime>,
     /// Mesh strain-energy fraction of the mesh-dominant mode (the `natural_frequency_hz` one).
     pub mesh_mode_energy_fraction: f64,
+}
+
+/// Contact of a bearing with a clearance over the record window, from its elastic force
+/// extremes (exactly 0 inside the clearance).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BearingRegime {
+    /// Always in contact on one side.
+    Loaded,
+    /// Entered the clearance (force 0), never hit the other side.
+    LiftOff,
+    /// Hit both sides of the clearance.
+    DoubleSided,
+}
+
+/// The bearing regime names, in declaration order.
+pub const BEARING_REGIME_NAMES: &[&str] = &["loaded", "lift_off", "double_sided"];
+
+impl BearingRegime {
+    /// The name in CSV/JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BearingRegime::Loaded => "loaded",
+            BearingRegime::LiftOff => "lift_off",
+            BearingRegime::DoubleSided => "double_sided",
+        }
+    }
+
+    /// The regime of elastic force extremes `lo..=hi`.
+    pub fn of(lo: f64, hi: f64) -> Self {
+        if lo < 0.0 && hi > 0.0 {
+            BearingRegime::DoubleSided
+        } else if lo == 0.0 || hi == 0.0 {
+            BearingRegime::LiftOff
+        } else {
+            BearingRegime::Loaded
+        }
+    }
 }
 
 /// One metric column: its description, whether it describes the response (empty/null when the
@@ -359,27 +401,47 @@ pub const METRICS: &[MetricColumn] = &[
     num(
         "pinion_bearing_force_max_n",
         "max pinion bearing force [N]",
-        "largest |force| in the pinion bearing along the line of action (`[system]` with a pinion bearing; empty otherwise)",
+        "largest |elastic force| in the pinion bearing along the line of action (`[system]` with a pinion bearing; empty otherwise)",
         |m| sys_cell(m, |s| s.pinion_bearing_force_max_n),
     ),
     num(
         "wheel_bearing_force_max_n",
         "max wheel bearing force [N]",
-        "largest |force| in the wheel bearing along the line of action (`[system]` with a wheel bearing; empty otherwise)",
+        "largest |elastic force| in the wheel bearing along the line of action (`[system]` with a wheel bearing; empty otherwise)",
         |m| sys_cell(m, |s| s.wheel_bearing_force_max_n),
     ),
     num(
         "input_shaft_torque_amp_nm",
         "input shaft torque amplitude [N·m]",
-        "half the peak-to-peak torque of the input shaft (`[system]` with an input shaft; empty otherwise)",
+        "half the peak-to-peak elastic torque k·twist of the input shaft (`[system]` with an input shaft; empty otherwise)",
         |m| sys_cell(m, |s| s.input_shaft_torque_amp_nm),
     ),
     num(
         "output_shaft_torque_amp_nm",
         "output shaft torque amplitude [N·m]",
-        "half the peak-to-peak torque of the output shaft (`[system]` with an output shaft; empty otherwise)",
+        "half the peak-to-peak elastic torque of the output shaft (`[system]` with an output shaft; empty otherwise)",
         |m| sys_cell(m, |s| s.output_shaft_torque_amp_nm),
     ),
+    MetricColumn {
+        info: ColumnInfo {
+            name: "pinion_bearing_regime",
+            label: "pinion bearing contact",
+            kind: ColumnKind::Categorical(BEARING_REGIME_NAMES),
+            doc: "`loaded` (contact kept on one side), `lift_off` (entered the clearance) or `double_sided` (hit both sides): pinion bearings with a clearance; empty otherwise",
+        },
+        response: true,
+        read: |m| bearing_cell(m.system.and_then(|s| s.pinion_bearing_regime)),
+    },
+    MetricColumn {
+        info: ColumnInfo {
+            name: "wheel_bearing_regime",
+            label: "wheel bearing contact",
+            kind: ColumnKind::Categorical(BEARING_REGIME_NAMES),
+            doc: "the same for the wheel bearing",
+        },
+        response: true,
+        read: |m| bearing_cell(m.system.and_then(|s| s.wheel_bearing_regime)),
+    },
     MetricColumn {
         response: false,
         ..num(
@@ -390,6 +452,10 @@ pub const METRICS: &[MetricColumn] = &[
         )
     },
 ];
+
+fn bearing_cell(r: Option<BearingRegime>) -> Cell {
+    r.map_or(Cell::Empty, |r| Cell::Text(r.as_str().to_string()))
+}
 
 fn sys_cell(m: &Metrics, f: impl Fn(&SystemMetrics) -> Option<f64>) -> Cell {
     m.system.as_ref().and_then(f).map_or(Cell::Empty, Cell::Num)
@@ -541,10 +607,14 @@ impl Metrics {
             let (lo, hi) = (state.force_min[e] * to, state.force_max[e] * to);
             match el.element {
                 Element::PinionBearing => {
-                    out.pinion_bearing_force_max_n = Some(lo.abs().max(hi.abs()))
+                    out.pinion_bearing_force_max_n = Some(lo.abs().max(hi.abs()));
+                    out.pinion_bearing_regime =
+                        (el.clearance_um > 0.0).then(|| BearingRegime::of(lo, hi));
                 }
                 Element::WheelBearing => {
-                    out.wheel_bearing_force_max_n = Some(lo.abs().max(hi.abs()))
+                    out.wheel_bearing_force_max_n = Some(lo.abs().max(hi.abs()));
+                    out.wheel_bearing_regime =
+                        (el.clearance_um > 0.0).then(|| BearingRegime::of(lo, hi));
                 }
                 Element::InputShaft => out.input_shaft_torque_amp_nm = Some(0.5 * (hi - lo)),
                 Element::OutputShaft => out.output_shaft_torque_amp_nm = Some(0.5 * (hi - lo)),
