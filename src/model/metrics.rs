@@ -184,7 +184,7 @@ pub const NATURAL_FREQUENCY_COLUMN: ColumnInfo = ColumnInfo {
     name: "natural_frequency_hz",
     label: "natural frequency f_n [Hz]",
     kind: ColumnKind::Number,
-    doc: "meshing resonance frequency f_n = √(k_m/m_e)/2π",
+    doc: "meshing resonance frequency f_n = √(k_m/m_e)/2π; with a `[system]`, its mesh-dominant mode (the largest mesh strain-energy share)",
 };
 
 /// The regime names, in [`Regime::ALL`] order.
