@@ -98,6 +98,54 @@ pub fn standard_workload(lanes: usize, steps: u32, table: Option<NodeTable>) -> 
     }
 }
 
+/// The `[system]` of the 6-degree-of-freedom benchmark lanes (`bench --system`): GP1 with a
+/// motor and a load on torsional shafts and both gears on bearings (5 integrated coordinates).
+pub const SYSTEM_TOML: &str = "
+[system]
+motor_inertia_kg_m2 = 0.02
+input_shaft_stiffness_nm_per_rad = 3.0e5
+load_inertia_kg_m2 = 0.08
+output_shaft_stiffness_nm_per_rad = 6.0e5
+bearing_stiffness_n_per_um = [400, 500]
+";
+
+/// [`standard_workload`] with every lane carrying the 6-DOF system of [`SYSTEM_TOML`]: each
+/// lane's Ω (0.3–1.5 of the mesh-dominant mode), load (F_n/k_m = 1 µm) and start become its
+/// system parameters; the mesh and its table are the standard workload's.
+pub fn system_workload(lanes: usize, steps: u32) -> crate::Result<Batch> {
+    let text = format!("{GP1_TOML}\n[operating]\nspeed_ratio = 1.0\n{SYSTEM_TOML}");
+    let doc: toml::Value = toml::from_str(&text).map_err(|e| crate::Error::Other(e.to_string()))?;
+    let case = crate::model::CaseFile::from_value(doc, std::path::Path::new("gp1.toml"))?;
+    let pair = crate::model::PairModel::from_case(&case)?;
+    let sys = pair
+        .system
+        .as_ref()
+        .ok_or_else(|| crate::Error::Other("the benchmark system adds no coordinate".into()))?;
+    let mut b = standard_workload(
+        lanes,
+        steps,
+        Some(pair.node_table(WORKLOAD_STEPS_PER_MESH)?),
+    );
+    let (f_n, k_m) = (pair.natural_frequency_hz(), pair.mean_stiffness_n_per_m);
+    let n = b.lanes.len();
+    b.systems = b
+        .lanes
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let omega = 0.3 + 1.2 * (i as f64 + 0.5) / n as f64;
+            sys.model.lane(
+                omega * f_n,
+                l.load_um * 1e-6 * k_m,
+                0.05,
+                l.dte0_um,
+                l.velocity0,
+            )
+        })
+        .collect();
+    Ok(b)
+}
+
 /// A synthetic two-slot node table for contact ratio `eps` (between 1 and 2): each pair's
 /// stiffness along the path of contact is a parabola 0.75..1.0, normalised to mean 1.
 pub fn synthetic_table(steps_per_mesh: u32, eps: f64) -> NodeTable {

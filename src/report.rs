@@ -489,39 +489,6 @@ pub fn spectrum_of(
     sp
 }
 
-#[cfg(test)]
-mod spectrum_tests {
-    use super::*;
-    use rustfft::num_complex::Complex;
-
-    #[test]
-    fn a_cosine_on_a_bin_has_its_amplitude_and_dc_its_mean() {
-        let (r, m) = (4u32, 32u32);
-        let n = (r * m) as usize;
-        let mut x: Vec<Complex<f64>> = (0..n)
-            .map(|j| {
-                let tau = j as f64 / m as f64;
-                Complex::new(
-                    1.5 + 0.7 * (std::f64::consts::TAU * 3.0 * tau + 0.4).cos(),
-                    0.0,
-                )
-            })
-            .collect();
-        let sp = spectrum_of(&mut x, r, 100.0, 1);
-        assert!((sp.at_order(0.0).unwrap() - 1.5).abs() < 1e-12);
-        assert!((sp.at_order(3.0).unwrap() - 0.7).abs() < 1e-12);
-        assert!(sp.at_order(1.0).unwrap() < 1e-12);
-        assert_eq!(sp.order.len(), n / 2 + 1);
-        assert_eq!(sp.frequency_hz[(3 * r) as usize], 300.0);
-    }
-
-    #[test]
-    fn decimation_is_one_unless_the_window_is_huge() {
-        assert_eq!(spectrum_decimation(512, 100), 1);
-        assert_eq!(spectrum_decimation(1 << 20, 100), 32);
-    }
-}
-
 /// `gearsweep modes`: the linearised system of a case at the mean mesh stiffness — its mass
 /// and stiffness matrices and natural modes with their mesh strain-energy fractions — as one
 /// JSON object. A case without a `[system]` (or whose `[system]` adds no coordinate) is the
@@ -664,4 +631,37 @@ pub fn modes_text(case: &Case, threshold: f64) -> String {
         100.0 * threshold
     );
     s
+}
+
+#[cfg(test)]
+mod spectrum_tests {
+    use super::*;
+    use rustfft::num_complex::Complex;
+
+    #[test]
+    fn a_cosine_on_a_bin_has_its_amplitude_and_dc_its_mean() {
+        let (r, m) = (4u32, 32u32);
+        let n = (r * m) as usize;
+        let mut x: Vec<Complex<f64>> = (0..n)
+            .map(|j| {
+                let tau = j as f64 / m as f64;
+                Complex::new(
+                    1.5 + 0.7 * (std::f64::consts::TAU * 3.0 * tau + 0.4).cos(),
+                    0.0,
+                )
+            })
+            .collect();
+        let sp = spectrum_of(&mut x, r, 100.0, 1);
+        assert!((sp.at_order(0.0).unwrap() - 1.5).abs() < 1e-12);
+        assert!((sp.at_order(3.0).unwrap() - 0.7).abs() < 1e-12);
+        assert!(sp.at_order(1.0).unwrap() < 1e-12);
+        assert_eq!(sp.order.len(), n / 2 + 1);
+        assert_eq!(sp.frequency_hz[(3 * r) as usize], 300.0);
+    }
+
+    #[test]
+    fn decimation_is_one_unless_the_window_is_huge() {
+        assert_eq!(spectrum_decimation(512, 100), 1);
+        assert_eq!(spectrum_decimation(1 << 20, 100), 32);
+    }
 }

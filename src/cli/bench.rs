@@ -32,12 +32,20 @@ pub struct Args {
     /// GPU workgroup size (lanes per workgroup; the shader's `WG` override constant).
     #[arg(long, value_name = "N")]
     pub wg: Option<u32>,
+    /// Lanes with the 6-degree-of-freedom `[system]` (motor, shafts, load, bearings: 5
+    /// integrated coordinates; `gearsweep::bench::SYSTEM_TOML`) instead of the SDOF.
+    #[arg(long)]
+    pub system: bool,
 }
 
 /// Runs the benchmark and prints the median throughput.
 pub fn run(args: Args) -> anyhow::Result<()> {
     gearsweep::bench::check_args(args.lanes, args.steps, args.repeat)?;
-    let batch = gearsweep::bench::standard_workload(args.lanes, args.steps, None);
+    let batch = if args.system {
+        gearsweep::bench::system_workload(args.lanes, args.steps)?
+    } else {
+        gearsweep::bench::standard_workload(args.lanes, args.steps, None)
+    };
     let cpu = || -> Box<dyn Engine> {
         Box::new(CpuEngine {
             precision: if args.f32 {
@@ -87,14 +95,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let t = Instant::now();
         let out = engine.run(&batch, &Control::default())?;
         times.push(t.elapsed().as_secs_f64());
+        if out
+            .iter()
+            .any(|s| s.status != gearsweep::model::layout::status::OK)
+        {
+            anyhow::bail!("a benchmark lane diverged: the workload is broken");
+        }
         std::hint::black_box(out);
     }
     times.sort_by(f64::total_cmp);
     let med = times[times.len() / 2];
     let ls = batch.lane_steps() as f64;
     println!(
-        "backend: {}\nlanes: {}  steps/lane: {}  runs: {}\nmedian wall: {:.4} s  (min {:.4}, max {:.4})\nthroughput: {:.3e} lane-steps/s",
+        "backend: {}{}\nlanes: {}  steps/lane: {}  runs: {}\nmedian wall: {:.4} s  (min {:.4}, max {:.4})\nthroughput: {:.3e} lane-steps/s",
         engine.describe(),
+        if args.system {
+            "  (6-DOF [system] lanes: 5 coordinates)"
+        } else {
+            ""
+        },
         batch.lanes.len(),
         batch.schedule.total_steps(),
         times.len(),

@@ -128,6 +128,7 @@ impl<T: Real, const W: usize> BlockSystem<T, W> {
 /// Accelerations ρ'' of every coordinate of every lane at one table node (shader
 /// `sys_accel`).
 #[inline(always)]
+#[allow(clippy::needless_range_loop)]
 fn sys_accel<T: Real, const S: usize, const D: usize, const W: usize>(
     x: &[[T; W]; MAX_DOF],
     u: &[[T; W]; MAX_DOF],

@@ -304,7 +304,7 @@ impl SystemModel {
         let mut bearing = [None; 2];
         for g in 0..2 {
             let field = format!("system.bearing_stiffness_n_per_um[{g}]");
-            if !(kb[g] > 0.0) {
+            if kb[g].is_nan() || kb[g] <= 0.0 {
                 return Err(Error::input(
                     field,
                     kb[g],

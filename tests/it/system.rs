@@ -213,6 +213,7 @@ bearing_damping_ratio = 0.0
 /// 6.1e-9 at M = 512 (64× less: RK4's (ωh)⁶ amplitude error per step on a linear
 /// oscillation).
 #[test]
+#[allow(clippy::needless_range_loop)]
 fn undamped_system_conserves_energy() {
     let mut drift = Vec::new();
     for m in [256u32, 512] {
