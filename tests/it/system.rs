@@ -427,3 +427,96 @@ bearing_stiffness_n_per_um = [300, 300]
         "clearance changed nothing: {a} vs {b}"
     );
 }
+
+/// A sweep over a structural `[system]` axis with continuation: the system columns are filled,
+/// `natural_frequency_hz` is the mesh-dominant mode of `gearsweep modes`, and a resumed run
+/// (stopped after one chunk) equals the uninterrupted one row for row.
+#[test]
+fn system_sweep_with_continuation_and_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let pair = crate::common::repo("sweeps/pairs/gp1.toml");
+    let file = dir.path().join("sys.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "pair = {:?}
+[operating]
+load_n_per_mm = 10
+backlash_um = 20
+[excitation]
+ste_amplitude_um = 1.0
+[system]
+bearing_stiffness_n_per_um = [300, 300]
+bearing_clearance_um = [1.0, 0.0]
+[integration]
+steps_per_mesh = 256
+transient_mesh_cycles = 60
+record_mesh_cycles = 20
+[sweep]
+speed_ratio = {{ from = 0.5, to = 1.2, steps = 5 }}
+\"system.bearing_clearance_um[0]\" = [0.5, 5.0]
+continuation = \"both\"
+chunk_lanes = 2
+",
+            pair.display().to_string()
+        ),
+    )
+    .unwrap();
+    let whole = dir.path().join("whole");
+    let f = file.to_str().unwrap();
+    crate::common::run_ok(&[
+        "sweep",
+        f,
+        "--out",
+        whole.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    let cut = dir.path().join("cut");
+    let c = cut.to_str().unwrap();
+    let o = crate::common::gearsweep(&[
+        "sweep",
+        f,
+        "--out",
+        c,
+        "--backend",
+        "cpu",
+        "--stop-after-chunks",
+        "1",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    crate::common::run_ok(&["sweep", f, "--out", c, "--backend", "cpu", "--resume"]);
+    let a = std::fs::read_to_string(whole.join("results.csv")).unwrap();
+    let b = std::fs::read_to_string(cut.join("results.csv")).unwrap();
+    assert_eq!(a, b, "resumed == uninterrupted");
+    let mut rd = csv::Reader::from_reader(a.as_bytes());
+    let head = rd.headers().unwrap().clone();
+    let col = |n: &str| {
+        head.iter()
+            .position(|h| h == n)
+            .unwrap_or_else(|| panic!("{n}"))
+    };
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 2 * 5 * 2);
+    let modes = crate::common::run_ok(&["modes", f, "--json"]);
+    let m: serde_json::Value = serde_json::from_slice(&modes.stdout).unwrap();
+    let f_n = m["mesh_dominant_frequency_hz"].as_f64().unwrap();
+    for r in &rows {
+        let fnat: f64 = r[col("natural_frequency_hz")].parse().unwrap();
+        assert!((fnat - f_n).abs() <= 1e-9 * f_n, "{fnat} vs {f_n}");
+        assert!(["loaded", "lift_off", "double_sided"].contains(&&r[col("pinion_bearing_regime")]));
+        assert_eq!(
+            &r[col("wheel_bearing_regime")],
+            "",
+            "no clearance: no regime"
+        );
+        let fb: f64 = r[col("pinion_bearing_force_max_n")].parse().unwrap();
+        assert!(fb > 0.0);
+        assert_eq!(&r[col("input_shaft_torque_amp_nm")], "");
+    }
+}
