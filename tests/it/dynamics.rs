@@ -35,7 +35,7 @@ fn run(sched: Schedule, table: NodeTable, lanes: Vec<LaneParams<f64>>) -> Vec<Me
         lanes,
         systems: Vec::new(),
     };
-    let states = run_batch::<f64>(&batch, &Control::default()).unwrap();
+    let states = run_batch::<f64>(&batch, &Control::default()).unwrap().0;
     states
         .iter()
         .zip(&batch.lanes)
@@ -270,8 +270,8 @@ fn f32_matches_f64_on_a_periodic_case() {
         lanes,
         systems: Vec::new(),
     };
-    let a = run_batch::<f64>(&batch, &Control::default()).unwrap();
-    let b = run_batch::<f32>(&batch, &Control::default()).unwrap();
+    let a = run_batch::<f64>(&batch, &Control::default()).unwrap().0;
+    let b = run_batch::<f32>(&batch, &Control::default()).unwrap().0;
     for i in 0..2 {
         let ma = finalize(&a[i], &batch.lanes[i], &batch.schedule, 1.0, 1.0);
         let mb = finalize(&b[i], &batch.lanes[i], &batch.schedule, 1.0, 1.0);

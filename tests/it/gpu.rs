@@ -83,7 +83,9 @@ fn metrics(batch: &Batch, states: &[LaneState<f64>]) -> Vec<Metrics> {
 }
 
 fn cpu64(batch: &Batch) -> Vec<LaneState<f64>> {
-    run_batch::<f64>(batch, &Control::default()).expect("CPU run")
+    run_batch::<f64>(batch, &Control::default())
+        .expect("CPU run")
+        .0
 }
 
 fn rel(a: f64, b: f64, scale: f64) -> f64 {
@@ -449,7 +451,7 @@ fn f32_cpu_engine_mirrors_the_shader() {
     };
     let c32 = metrics(
         &batch,
-        &run_batch::<f32>(&batch, &Control::default()).unwrap(),
+        &run_batch::<f32>(&batch, &Control::default()).unwrap().0,
     );
     let got = metrics(&batch, &gpu.run(&batch, &Control::default()).unwrap());
     let (mut periodic, mut impacting, mut worst) = (0, 0, 0.0f64);

@@ -450,7 +450,7 @@ fn more_than_three_pairs_fold_into_the_slots_exactly() {
         lanes,
         systems: Vec::new(),
     };
-    let states = run_batch::<f64>(&batch, &Control::default()).unwrap();
+    let states = run_batch::<f64>(&batch, &Control::default()).unwrap().0;
     for pair in states.chunks(2).zip(batch.lanes.chunks(2)) {
         let (s, p) = pair;
         let a = finalize(&s[0], &p[0], &sched, 1.0, 1.0);

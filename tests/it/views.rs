@@ -67,8 +67,8 @@ fn order_one_amplitude_is_the_linear_closed_form() {
         50,
         omegas.iter().map(|&w| lane(w, xi, f, 20.0, a)).collect(),
     );
-    let m64 = metrics(&b, &run_batch::<f64>(&b, &Control::default()).unwrap());
-    let m32 = metrics(&b, &run_batch::<f32>(&b, &Control::default()).unwrap());
+    let m64 = metrics(&b, &run_batch::<f64>(&b, &Control::default()).unwrap().0);
+    let m32 = metrics(&b, &run_batch::<f32>(&b, &Control::default()).unwrap().0);
     for (i, &w) in omegas.iter().enumerate() {
         let want = a / ((1.0 - w * w).powi(2) + (2.0 * xi * w).powi(2)).sqrt();
         for (name, m, tol_rel, tol_other) in
@@ -120,7 +120,7 @@ fn period_two_scan() {
         }
     }
     let b = batch(256, 1000, 64, lanes);
-    let s = run_batch::<f64>(&b, &Control::default()).unwrap();
+    let s = run_batch::<f64>(&b, &Control::default()).unwrap().0;
     for ((w, a), m) in keys.iter().zip(metrics(&b, &s)) {
         println!(
             "Ω {w:.2} A {a}: period {} regime {:?} pp {:.3}",
@@ -133,7 +133,7 @@ fn period_two_scan() {
 fn a_period_two_response_alternates_on_both_engines() {
     let (w, xi, f, d, a) = P2;
     let b = batch(256, 1000, 64, vec![lane(w, xi, f, d, a)]);
-    let cpu = run_batch::<f64>(&b, &Control::default()).unwrap();
+    let cpu = run_batch::<f64>(&b, &Control::default()).unwrap().0;
     let mc = &metrics(&b, &cpu)[0];
     let pc = poincare_samples(&cpu[0], 32);
     println!(
@@ -189,7 +189,7 @@ fn gpu_spectra_and_poincare_periods_match_the_cpu() {
         lane(w2, xi2, f2, d2, a2),
     ];
     let b = batch(256, 1000, 64, lanes);
-    let c = metrics(&b, &run_batch::<f64>(&b, &Control::default()).unwrap());
+    let c = metrics(&b, &run_batch::<f64>(&b, &Control::default()).unwrap().0);
     let Some(gs) = gpu_states(&b) else { return };
     let g = metrics(&b, &gs);
     let mut worst: f64 = 0.0;
