@@ -246,16 +246,7 @@ fn advance_any<T: Real, const W: usize>(
 ) {
     macro_rules! go {
         ($s:literal, $d:literal) => {
-            kernel::advance::<T, $s, $d, W>(
-                b.lanes,
-                b.params,
-                (b.sys, b.sp),
-                table,
-                m,
-                rb,
-                k0,
-                k1,
-            )
+            kernel::advance::<T, $s, $d, W>(b.lanes, b.params, (b.sys, b.sp), table, m, rb, k0, k1)
         };
     }
     macro_rules! by_dof {

@@ -106,7 +106,8 @@ impl<T: Real, const W: usize> BlockSystem<T, W> {
     ) {
         for e in 1..D {
             for l in 0..W {
-                out[e][l] = self.k[e][l] * dead_zone(x[e][l], self.h[e][l]) + self.c[e][l] * u[e][l];
+                out[e][l] =
+                    self.k[e][l] * dead_zone(x[e][l], self.h[e][l]) + self.c[e][l] * u[e][l];
             }
         }
     }
@@ -115,6 +116,7 @@ impl<T: Real, const W: usize> BlockSystem<T, W> {
 /// Accelerations ρ'' of every coordinate of every lane at one table node (shader
 /// `sys_accel`).
 #[inline(always)]
+#[allow(clippy::needless_range_loop)] // indexed as in the shader (rows × lanes)
 fn sys_accel<T: Real, const S: usize, const D: usize, const W: usize>(
     x: &[[T; W]; MAX_DOF],
     u: &[[T; W]; MAX_DOF],

@@ -62,7 +62,8 @@ pub fn modal_analysis(sys: &SystemModel) -> ModalAnalysis {
     let free: Vec<usize> = (0..sys.dofs.len())
         .filter(|&i| sys.masses[i].is_finite())
         .collect();
-    let pick = |a: &DMatrix<f64>| DMatrix::from_fn(free.len(), free.len(), |i, j| a[(free[i], free[j])]);
+    let pick =
+        |a: &DMatrix<f64>| DMatrix::from_fn(free.len(), free.len(), |i, j| a[(free[i], free[j])]);
     let m = pick(&sys.mass_matrix());
     let k = pick(&sys.stiffness_matrix());
     let c = pick(&sys.damping_matrix());
@@ -78,7 +79,10 @@ pub fn modal_analysis(sys: &SystemModel) -> ModalAnalysis {
             continue;
         }
         let w = lambda.sqrt();
-        let phi = DVector::from_iterator(free.len(), (0..free.len()).map(|i| s[i] * eig.eigenvectors[(i, n)]));
+        let phi = DVector::from_iterator(
+            free.len(),
+            (0..free.len()).map(|i| s[i] * eig.eigenvectors[(i, n)]),
+        );
         // Element deformations r = B φ over all coordinates (fixed ones are 0).
         let mut full = vec![0.0; sys.dofs.len()];
         for (i, &f) in free.iter().enumerate() {
@@ -102,7 +106,9 @@ pub fn modal_analysis(sys: &SystemModel) -> ModalAnalysis {
             .collect();
         let phi_m = (phi.transpose() * &m * &phi)[(0, 0)];
         let phi_c = (phi.transpose() * &c * &phi)[(0, 0)];
-        let big = phi.iter().fold(0.0f64, |x, &v| if v.abs() > x.abs() { v } else { x });
+        let big = phi
+            .iter()
+            .fold(0.0f64, |x, &v| if v.abs() > x.abs() { v } else { x });
         modes.push(Mode {
             frequency_hz: w / (2.0 * PI),
             mesh_energy_fraction: fractions[0].1,

@@ -5,8 +5,8 @@ use super::layout::NODE_STRIDE;
 use super::mass::{resolve_mass, MassResolution, MassSource};
 use super::modes::{modal_analysis, ModalAnalysis};
 use super::spec::DynamicsSpec;
-use super::system::{PairInputs, SystemModel};
 use super::spec::{CaseFile, StiffnessModel};
+use super::system::{PairInputs, SystemModel};
 use crate::error::{require_positive, Error, Result};
 use crate::geometry::{MaterialSpec, PairGeometry, PairSpec};
 use crate::stiffness::{
@@ -135,8 +135,14 @@ fn resolve_system(
         return Ok((resolve_mass(d, k_m, geometry.base_radius_m, blanks)?, None));
     };
     for (given, key) in [
-        (d.natural_frequency_hz.is_some(), "dynamics.natural_frequency_hz"),
-        (d.equivalent_mass_kg.is_some(), "dynamics.equivalent_mass_kg"),
+        (
+            d.natural_frequency_hz.is_some(),
+            "dynamics.natural_frequency_hz",
+        ),
+        (
+            d.equivalent_mass_kg.is_some(),
+            "dynamics.equivalent_mass_kg",
+        ),
     ] {
         if given {
             return Err(Error::input(
@@ -179,7 +185,9 @@ fn resolve_system(
             base_radius_m: geometry.base_radius_m,
             blank_mass_kg: blank_mass,
             mean_stiffness_n_per_m: k_m,
-            damping_ratio: d.damping_ratio.unwrap_or(super::spec::DEFAULT_DAMPING_RATIO),
+            damping_ratio: d
+                .damping_ratio
+                .unwrap_or(super::spec::DEFAULT_DAMPING_RATIO),
         },
     )?;
     let modes = modal_analysis(&model);

@@ -186,7 +186,11 @@ fn ratio(field: &str, x: Option<f64>) -> Result<f64> {
     let x = x.unwrap_or(DEFAULT_ELEMENT_DAMPING_RATIO);
     require_non_negative(field, x)?;
     if x >= 1.0 {
-        return Err(Error::input(field, x, "must be < 1 (an underdamped element)"));
+        return Err(Error::input(
+            field,
+            x,
+            "must be < 1 (an underdamped element)",
+        ));
     }
     Ok(x)
 }
@@ -252,7 +256,11 @@ impl SystemModel {
         let shaft_out = s.output_shaft_stiffness_nm_per_rad;
         let need = |field: &str, v: Option<f64>, shaft: &str| {
             v.ok_or_else(|| {
-                Error::input(field, "(missing)", format!("required with {shaft} (may be inf)"))
+                Error::input(
+                    field,
+                    "(missing)",
+                    format!("required with {shaft} (may be inf)"),
+                )
             })
         };
         let motor = match shaft_in {
@@ -293,8 +301,13 @@ impl SystemModel {
         let mut bearing = [None; 2];
         for g in 0..2 {
             let field = format!("system.bearing_stiffness_n_per_um[{g}]");
+            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must fail too
             if !(kb[g] > 0.0) {
-                return Err(Error::input(field, kb[g], "must be > 0 (inf: a rigid bearing)"));
+                return Err(Error::input(
+                    field,
+                    kb[g],
+                    "must be > 0 (inf: a rigid bearing)",
+                ));
             }
             require_non_negative(&format!("system.bearing_clearance_um[{g}]"), cl[g])?;
             if kb[g].is_finite() {
@@ -417,7 +430,11 @@ impl SystemModel {
             .iter()
             .enumerate()
             .map(|(e, el)| {
-                let xi = if e == 0 { mesh_damping_ratio } else { el.damping_ratio };
+                let xi = if e == 0 {
+                    mesh_damping_ratio
+                } else {
+                    el.damping_ratio
+                };
                 2.0 * xi * (el.stiffness / g[(e, e)]).sqrt()
             })
             .collect()
