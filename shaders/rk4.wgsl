@@ -1,6 +1,7 @@
 // gearsweep RK4 lane kernel: one invocation integrates one lane (one gear pair operating point)
 // for the steps [chunk.step_begin, chunk.step_end) of the global schedule, keeping its state and
-// metric accumulators in `states` between dispatches.
+// metric accumulators in `states` (and a lumped system's extra coordinates in `sys_states`)
+// between dispatches.
 //
 // The host appends one entry-point file: shaders/rk4_entry.wgsl (portable) or
 // shaders/rk4_entry_subgroup.wgsl (table reads shared through subgroup broadcasts).
@@ -17,13 +18,25 @@
 // Step k (phase index ph = k mod M) runs from phase ph/M to (ph+1)/M; its RK4 stages read
 // table nodes 2ph, 2ph+1, 2ph+2 of a table of 2M + 1 nodes.
 //
+// A lane with a lumped system (`[system]`: shafts, drive inertias, bearings; pipeline constant
+// DOF = D > 1, parameters in binding 5, state in binding 6) integrates D coordinates with row 0
+// = x_d = q (kernel.rs `sys_rk4_step`, `sys_accel`):
+//   ρ'' = Ĝ·(φ_s − φ),  φ_0 = Σ_j κ_j g(ρ_0 + A·cos 2πφ + e_j) + ĉ_0 ρ_0',
+//   φ_e = k̂_e g_h(ρ_e) + ĉ_e ρ_e',  g_h(u) = max(u − h, 0) + min(u + h, 0),
+// and tracks the extremes of the element forces φ_e (e ≥ 1) over the record window; every
+// metric of x_d is accumulated as for the SDOF. DOF = 1 (the SDOF) compiles the SDOF code alone.
+//
 // Performance notes (datacentre GPUs as well as lavapipe):
 // - The host pads every table's lane group to a multiple of the workgroup size, so all lanes of
 //   a workgroup share one table. The table index is read from the workgroup's first lane (a
 //   workgroup-uniform address), and all lanes step k together, so every table read is uniform
 //   across the workgroup: broadcast from cache, no divergence.
 // - The slot count is a pipeline constant (SLOTS): the host compiles one pipeline per slot count
-//   and never mixes slot counts in a dispatch, so unused slots cost nothing.
+//   and never mixes slot counts in a dispatch, so unused slots cost nothing. The coordinate count
+//   (DOF) likewise: the `DOF > 1u` branches are constant, so an SDOF pipeline has the SDOF code
+//   only, and the loops over coordinates (`e < DOF`) have constant trip counts, which the
+//   compiler unrolls (the coordinates then live in registers, and the loops cost nothing of
+//   lavapipe's loop budget below).
 // - q, v and the per-step accumulators live in registers for the whole chunk; global memory is
 //   touched once per mesh cycle (Poincaré sample, cycle sums) and once per chunk.
 // - Per-cycle work (divergence test, cycle sums, Poincaré sample) sits *outside* the per-step
@@ -32,10 +45,14 @@
 //   matters (it made the kernel 10x faster there); on GPUs it removes a per-step branch.
 // - Each table carries one extra node (node 2M = node 0), so the step's end node 2k+2 never
 //   wraps inside the loop.
-// - No loops other than the step loops: slot sums are unrolled and the Poincaré loop has a
-//   constant trip count (unrolled by the compiler). Mesa's llvmpipe/lavapipe stops any shader
+// - No loops other than the step loops: slot sums are unrolled and the Poincaré and coordinate
+//   loops have constant trip counts (unrolled by the compiler). Mesa's llvmpipe/lavapipe stops any shader
 //   after 65 535 loop iterations in total (one counter per invocation, shared by all loops, every
-//   loop entry costing one more); the host bounds the steps per dispatch accordingly.
+//   loop entry costing one more); the host bounds the steps per dispatch accordingly. The
+//   coordinate loops of DOF > 1 (trip counts ≤ MAX_DOF, fixed by the pipeline constant) are
+//   unrolled too, so system pipelines get the same bound (tests/it/gpu.rs
+//   `system_lanes_match_the_f64_cpu` runs 47 k-step dispatches and checks them against
+//   1 000-step ones and the CPU).
 
 // Workgroup size (lanes per workgroup), set by the host as a pipeline-overridable constant.
 override WG: u32 = 64u;
@@ -45,10 +62,14 @@ override SLOTS: u32 = 3u;
 // Set by the host per pipeline: on SIMD-on-CPU drivers (lavapipe) a uniform-buffer gather is
 // several times cheaper than a storage-buffer one; on GPUs both are uniform broadcasts.
 override TABLES_IN_UNIFORM: bool = false;
-// The shared structs (ChunkUniform, LaneParams, LaneState, Node), the constants (MAX_PERIOD,
-// contact and status codes, DIVERGED_SCALES, DIVERGED_FLOOR_UM, NODE_VEC4S,
-// UNIFORM_TABLE_VEC4S) and `unpack_node` are not declared here: the host prepends the prelude generated from src/model/layout.rs
-// (`wgsl_prelude`; shaders/layout.wgsl is a checked-in copy for readers).
+// Coordinates of every lane of the dispatch: 1 (the SDOF) or 2..=MAX_DOF (a lumped system, with
+// bindings 5 and 6), set by the host per pipeline; a dispatch never mixes coordinate counts.
+override DOF: u32 = 1u;
+// The shared structs (ChunkUniform, LaneParams, LaneState, SystemParams, SystemState, Node), the
+// constants (MAX_PERIOD, contact and status codes, DIVERGED_SCALES, DIVERGED_FLOOR_UM, MAX_DOF,
+// NODE_VEC4S, UNIFORM_TABLE_VEC4S) and `unpack_node` are not declared here: the host prepends
+// the prelude generated from src/model/layout.rs (`wgsl_prelude`; shaders/layout.wgsl is a
+// checked-in copy for readers).
 
 // Binding 0: which steps this dispatch takes, and the 2-D grid's row width.
 @group(0) @binding(0) var<uniform> chunk: ChunkUniform;
@@ -61,6 +82,11 @@ override TABLES_IN_UNIFORM: bool = false;
 @group(0) @binding(3) var<storage, read_write> states: array<LaneState>;
 // Binding 4: the same tables in a uniform buffer when they fit (TABLES_IN_UNIFORM), else unused.
 @group(0) @binding(4) var<uniform> utables: array<vec4<f32>, UNIFORM_TABLE_VEC4S>;
+// Binding 5: per-lane system parameters (read-only), one per lane when DOF > 1, else a dummy.
+@group(0) @binding(5) var<storage, read> sys_params: array<SystemParams>;
+// Binding 6: per-lane system state beyond x_d (coordinates 1..DOF, their rates and element-force
+// extremes), read and written by every chunk when DOF > 1, else a dummy.
+@group(0) @binding(6) var<storage, read_write> sys_states: array<SystemState>;
 
 struct Lane {
     a: f32,
@@ -169,6 +195,77 @@ fn rk4_step_from(s: Qv, f1: f32, n0: Node, n1: Node, n2: Node, p: Lane) -> Qv {
 // One classical RK4 step of size h = 1/M (kernel.rs `rk4_step`).
 fn rk4_step(s: Qv, n0: Node, n1: Node, n2: Node, p: Lane) -> Qv {
     return rk4_step_from(s, tooth_force(s.q, n0, p), n0, n1, n2, p);
+}
+
+// The clearance law g_h(u) = max(u − h, 0) + min(u + h, 0) (h ≥ 0 half the clearance; h = 0 gives
+// u), branch-free (kernel.rs `dead_zone`).
+fn dead_zone(u: f32, h: f32) -> f32 {
+    return max(u - h, 0.0) + min(u + h, 0.0);
+}
+
+// Coordinates ρ and rates ρ' of a lumped system (DOF > 1); row 0 is x_d.
+struct Xu {
+    x: array<f32, MAX_DOF>,
+    u: array<f32, MAX_DOF>,
+}
+
+// Element forces φ_e = k̂_e g_h(ρ_e) + ĉ_e ρ_e' of coordinates 1..DOF (entry 0 is 0)
+// (kernel.rs `BlockSystem::element_forces`).
+fn element_forces(x: array<f32, MAX_DOF>, u: array<f32, MAX_DOF>, sp: SystemParams) -> array<f32, MAX_DOF> {
+    var f: array<f32, MAX_DOF>;
+    for (var e = 1u; e < DOF; e++) {
+        f[e] = sp.stiffness[e] * dead_zone(x[e], sp.clearance[e]) + sp.damping[e] * u[e];
+    }
+    return f;
+}
+
+// Accelerations ρ'' = Ĝ·(φ_s − φ) of every coordinate at one table node (kernel.rs `sys_accel`).
+fn sys_accel(x: array<f32, MAX_DOF>, u: array<f32, MAX_DOF>, nd: Node, p: Lane, sp: SystemParams) -> array<f32, MAX_DOF> {
+    var phi = element_forces(x, u, sp);
+    phi[0] = tooth_force(x[0], nd, p) + sp.damping[0] * u[0];
+    for (var j = 0u; j < DOF; j++) {
+        phi[j] = sp.static_force[j] - phi[j];
+    }
+    var a: array<f32, MAX_DOF>;
+    for (var r = 0u; r < DOF; r++) {
+        for (var j = 0u; j < DOF; j++) {
+            a[r] += sp.gain[r * MAX_DOF + j] * phi[j];
+        }
+    }
+    return a;
+}
+
+// One classical RK4 step of size h = 1/M of a lumped system (kernel.rs `sys_rk4_step`): the same
+// stages as `rk4_step_from` over coordinates 0..DOF (the tooth force is evaluated at every stage).
+fn sys_rk4_step(s: Xu, n0: Node, n1: Node, n2: Node, p: Lane, sp: SystemParams) -> Xu {
+    let h = chunk.step_size;
+    let half = h * 0.5;
+    let sixth = chunk.step_sixth;
+    let a1 = sys_accel(s.x, s.u, n0, p, sp);
+    var s2: Xu;
+    for (var e = 0u; e < DOF; e++) {
+        s2.x[e] = s.x[e] + half * s.u[e];
+        s2.u[e] = s.u[e] + half * a1[e];
+    }
+    let a2 = sys_accel(s2.x, s2.u, n1, p, sp);
+    var s3: Xu;
+    for (var e = 0u; e < DOF; e++) {
+        s3.x[e] = s.x[e] + half * s2.u[e];
+        s3.u[e] = s.u[e] + half * a2[e];
+    }
+    let a3 = sys_accel(s3.x, s3.u, n1, p, sp);
+    var s4: Xu;
+    for (var e = 0u; e < DOF; e++) {
+        s4.x[e] = s.x[e] + h * s3.u[e];
+        s4.u[e] = s.u[e] + h * a3[e];
+    }
+    let a4 = sys_accel(s4.x, s4.u, n2, p, sp);
+    var out = s;
+    for (var e = 0u; e < DOF; e++) {
+        out.x[e] = s.x[e] + sixth * (s.u[e] + 2.0 * (s2.u[e] + s3.u[e]) + s4.u[e]);
+        out.u[e] = s.u[e] + sixth * (a1[e] + 2.0 * (a2[e] + a3[e]) + a4[e]);
+    }
+    return out;
 }
 
 // Kahan-compensated sum += x; returns (sum, comp).
@@ -287,6 +384,8 @@ struct NodePair {
 // the entry point and `load_step` come from rk4_entry.wgsl or rk4_entry_subgroup.wgsl, appended
 // by the host). `lane` is the invocation's index in its subgroup (0 where unused). The host pads
 // every workgroup with valid lanes, so every invocation that gets here is a lane of the batch.
+// With DOF > 1 the lane's system coordinates 1..DOF, rates and element-force extremes are loaded
+// from sys_states[i] and stored back at the end of the chunk, as kernel.rs `advance` does.
 fn integrate(first: u32, i: u32, lane: u32) {
     let m = chunk.steps_per_mesh;
     let table_base = params[first].table * (2u * m + 1u) * NODE_VEC4S;
@@ -307,6 +406,20 @@ fn integrate(first: u32, i: u32, lane: u32) {
     var n_imp = states[i].n_impacts;
     var prev = states[i].contact;
     var status = states[i].status;
+    // The system's parameters, coordinates (row 0 mirrors s) and element-force extremes.
+    var sp: SystemParams;
+    var ys: Xu;
+    var fmin: array<f32, MAX_DOF>;
+    var fmax: array<f32, MAX_DOF>;
+    if (DOF > 1u) {
+        sp = sys_params[i];
+        for (var e = 1u; e < DOF; e++) {
+            ys.x[e] = sys_states[i].coord[e];
+            ys.u[e] = sys_states[i].rate[e];
+            fmin[e] = sys_states[i].force_min[e];
+            fmax[e] = sys_states[i].force_max[e];
+        }
+    }
 
     let k_end = chunk.step_end;
     let rb = chunk.record_begin;
@@ -324,7 +437,14 @@ fn integrate(first: u32, i: u32, lane: u32) {
             let nds = load_step(table_base, 2u * ph + 1u, lane);
             let nd1 = nds.mid;
             let nd2 = nds.end;
-            s = rk4_step(s, nd0, nd1, nd2, p);
+            if (DOF > 1u) {
+                ys.x[0] = s.q;
+                ys.u[0] = s.v;
+                ys = sys_rk4_step(ys, nd0, nd1, nd2, p, sp);
+                s = Qv(ys.x[0], ys.u[0]);
+            } else {
+                s = rk4_step(s, nd0, nd1, nd2, p);
+            }
             nd0 = nd2;
             ph += 1u;
         }
@@ -361,6 +481,10 @@ fn integrate(first: u32, i: u32, lane: u32) {
         }
         states[i].ring[0] = s.q;
         states[i].poincare = 1u;
+        if (DOF > 1u) {
+            fmin = element_forces(ys.x, ys.u, sp);
+            fmax = fmin;
+        }
     }
 
     // Recorded steps: accumulate the metrics on the fly; fold them at every cycle end.
@@ -371,7 +495,20 @@ fn integrate(first: u32, i: u32, lane: u32) {
             let nds = load_step(table_base, 2u * ph + 1u, lane);
             let nd1 = nds.mid;
             let nd2 = nds.end;
-            s = rk4_step_from(s, f_now, nd0, nd1, nd2, p);
+            if (DOF > 1u) {
+                // The system step evaluates the tooth force at all four stages (f_now unused).
+                ys.x[0] = s.q;
+                ys.u[0] = s.v;
+                ys = sys_rk4_step(ys, nd0, nd1, nd2, p, sp);
+                s = Qv(ys.x[0], ys.u[0]);
+                let fe = element_forces(ys.x, ys.u, sp);
+                for (var e = 1u; e < DOF; e++) {
+                    fmin[e] = min(fmin[e], fe[e]);
+                    fmax[e] = max(fmax[e], fe[e]);
+                }
+            } else {
+                s = rk4_step_from(s, f_now, nd0, nd1, nd2, p);
+            }
             nd0 = nd2;
             ph += 1u;
             let o = observe(s.q, nd2, p);
@@ -417,4 +554,12 @@ fn integrate(first: u32, i: u32, lane: u32) {
     states[i].n_impacts = n_imp;
     states[i].contact = prev;
     states[i].status = status;
+    if (DOF > 1u) {
+        for (var e = 1u; e < DOF; e++) {
+            sys_states[i].coord[e] = ys.x[e];
+            sys_states[i].rate[e] = ys.u[e];
+            sys_states[i].force_min[e] = fmin[e];
+            sys_states[i].force_max[e] = fmax[e];
+        }
+    }
 }

@@ -8,13 +8,15 @@
 use gearsweep::bench::synthetic_table;
 use gearsweep::integrators::cpu::run_batch;
 use gearsweep::integrators::gpu::context::GpuContext;
-use gearsweep::integrators::gpu::kernel::{shader_source, UNIFORM_TABLE_VEC4S};
+use gearsweep::integrators::gpu::kernel::{
+    shader_source, SYSTEM_PARAMS_F32_BYTES, SYSTEM_STATE_F32_BYTES, UNIFORM_TABLE_VEC4S,
+};
 use gearsweep::integrators::gpu::runner::{plan, BatchLimits, LOOP_ITERATION_BUDGET};
 use gearsweep::integrators::gpu::{GpuEngine, GpuOptions, TableMemory};
 use gearsweep::integrators::{Batch, Control, Engine};
 use gearsweep::model::layout::{
-    self, LaneInputs, LaneParams, LaneState, WgslStruct, LANE_PARAMS_F32_BYTES,
-    LANE_STATE_F32_BYTES, MAX_PERIOD,
+    self, LaneInputs, LaneParams, LaneState, SystemParams, SystemState, WgslStruct,
+    LANE_PARAMS_F32_BYTES, LANE_STATE_F32_BYTES, MAX_PERIOD,
 };
 use gearsweep::model::{finalize, Metrics, NodeTable, Regime, Schedule};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -125,7 +127,7 @@ fn shader_validates_and_its_structs_match_layout_rs() {
     );
     let mut layouter = naga::proc::Layouter::default();
     layouter.update(module.to_ctx()).expect("layout");
-    // Every member of the three shared structs: name, order, offset and size as in Rust.
+    // Every member of the five shared structs: name, order, offset and size as in Rust.
     fn check_struct<S: WgslStruct>(
         module: &naga::Module,
         layouter: &naga::proc::Layouter,
@@ -156,8 +158,10 @@ fn shader_validates_and_its_structs_match_layout_rs() {
             &module,
             &layouter,
             std::mem::size_of::<layout::ChunkUniform>(),
-        );
-    assert_eq!(n, 9 + 23 + 8, "every member checked");
+        )
+        + check_struct::<SystemParams<f32>>(&module, &layouter, SYSTEM_PARAMS_F32_BYTES)
+        + check_struct::<SystemState<f32>>(&module, &layouter, SYSTEM_STATE_F32_BYTES);
+    assert_eq!(n, 9 + 23 + 8 + 9 + 4, "every member checked");
     // The shader's constants equal the Rust ones.
     let konst = |name: &str| -> f64 {
         let c = module
@@ -181,15 +185,16 @@ fn shader_validates_and_its_structs_match_layout_rs() {
     assert_eq!(konst("DIVERGED_FLOOR_UM"), layout::DIVERGED_FLOOR_UM);
     assert_eq!(konst("NODE_STRIDE"), layout::NODE_STRIDE as f64);
     assert_eq!(konst("NODE_VEC4S"), (layout::NODE_STRIDE / 4) as f64);
-    // Five bindings in group 0, and the pipeline overrides.
+    assert_eq!(konst("MAX_DOF"), layout::MAX_DOF as f64);
+    // Seven bindings in group 0, and the pipeline overrides.
     let mut bindings: Vec<u32> = module
         .global_variables
         .iter()
         .filter_map(|(_, g)| g.binding.as_ref().map(|b| b.group * 100 + b.binding))
         .collect();
     bindings.sort();
-    assert_eq!(bindings, vec![0, 1, 2, 3, 4]);
-    for name in ["WG", "SLOTS", "TABLES_IN_UNIFORM"] {
+    assert_eq!(bindings, vec![0, 1, 2, 3, 4, 5, 6]);
+    for name in ["WG", "SLOTS", "TABLES_IN_UNIFORM", "DOF"] {
         assert!(
             module
                 .overrides
@@ -291,6 +296,65 @@ fn plan_pads_table_groups_and_respects_limits() {
             "M={m}: chunk {c}"
         );
     }
+}
+
+#[test]
+fn plan_groups_lanes_by_table_and_coordinates() {
+    // 300 lanes over two tables and D = 1..5, interleaved: every workgroup must hold one table
+    // and one coordinate count, padded with the group's own lanes; every batch one pipeline.
+    let m = 16;
+    let lanes: Vec<_> = (0..300)
+        .map(|i| lane(1.0, 0.1, 1.0, 5.0, 0.1, 1.0, (i % 2) as u32, 2))
+        .collect();
+    let systems: Vec<_> = (0..300)
+        .map(|i| SystemParams {
+            dof: 1 + (i / 2 % 5) as u32,
+            ..Default::default()
+        })
+        .collect();
+    let batch = Batch {
+        schedule: sched(m, 1, 1),
+        tables: vec![constant_table(m), synthetic_table(m, 1.54)],
+        lanes,
+        systems,
+    };
+    let limits = BatchLimits {
+        workgroup_size: 32,
+        max_binding_bytes: 1 << 27,
+        max_buffer_bytes: 1 << 31,
+        max_workgroups_per_dim: 65_535,
+        max_batch_lanes: Some(64),
+        max_chunk_steps: None,
+        uniform_table_bytes: None,
+    };
+    let p = plan(&batch, &limits).unwrap();
+    let mut seen: Vec<usize> = p.lanes.iter().flatten().copied().collect();
+    seen.sort();
+    assert_eq!(seen, (0..300).collect::<Vec<_>>());
+    // 10 (table, D) groups of 30 lanes, each padded to 32.
+    assert_eq!(p.lanes.len(), 10 * 32);
+    for (slots, src) in p.lanes.chunks(32).zip(p.source.chunks(32)) {
+        let key = |i: usize| (batch.lanes[i].table, batch.dof(i));
+        assert!(
+            src.iter().all(|&i| key(i) == key(src[0])),
+            "workgroup mixes groups"
+        );
+        for (s, &i) in slots.iter().zip(src) {
+            assert!(
+                s.is_none_or(|s| s == i),
+                "a lane runs another lane's parameters"
+            );
+        }
+    }
+    for b in &p.batches {
+        for &i in &p.source[b.lanes.clone()] {
+            assert_eq!((batch.lanes[i].slots, batch.dof(i)), (b.slots, b.dof));
+            assert!(b.tables.contains(&(batch.lanes[i].table as usize)));
+        }
+    }
+    let mut bad = batch.clone();
+    bad.systems[7].dof = 6;
+    assert!(plan(&bad, &limits).is_err(), "6 coordinates");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -931,5 +995,361 @@ mean_n_per_um = 14.0
             (x - y).abs() <= 1e-3 * x.abs().max(1.0),
             "{k}: cpu {x} gpu {y}"
         );
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Lumped systems ([system]): D = 2..=5 coordinates per lane
+// ---------------------------------------------------------------------------------------------
+
+/// The `[system]` variants of the parity tests: name, TOML body, coordinates D.
+const SYSTEMS: [(&str, &str, u32); 7] = [
+    ("sdof", "", 1),
+    (
+        "input shaft",
+        "motor_inertia_kg_m2 = 0.01\ninput_shaft_stiffness_nm_per_rad = 2e5\n",
+        2,
+    ),
+    (
+        "two shafts",
+        "motor_inertia_kg_m2 = 0.01\ninput_shaft_stiffness_nm_per_rad = 2e5\n\
+         load_inertia_kg_m2 = 0.05\noutput_shaft_stiffness_nm_per_rad = 5e5\n",
+        3,
+    ),
+    ("bearings", "bearing_stiffness_n_per_um = [400, 500]\n", 3),
+    (
+        "two shafts, pinion bearing",
+        "motor_inertia_kg_m2 = 0.01\ninput_shaft_stiffness_nm_per_rad = 2e5\n\
+         load_inertia_kg_m2 = 0.05\noutput_shaft_stiffness_nm_per_rad = 5e5\n\
+         bearing_stiffness_n_per_um = [400, inf]\n",
+        4,
+    ),
+    (
+        "full",
+        "motor_inertia_kg_m2 = 0.01\ninput_shaft_stiffness_nm_per_rad = 2e5\n\
+         load_inertia_kg_m2 = 0.05\noutput_shaft_stiffness_nm_per_rad = 5e5\n\
+         bearing_stiffness_n_per_um = [400, 500]\n",
+        5,
+    ),
+    (
+        "full, bearing clearance",
+        "motor_inertia_kg_m2 = 0.01\ninput_shaft_stiffness_nm_per_rad = 2e5\n\
+         load_inertia_kg_m2 = 0.05\noutput_shaft_stiffness_nm_per_rad = 5e5\n\
+         bearing_stiffness_n_per_um = [400, 500]\nbearing_clearance_um = [5, 5]\n",
+        5,
+    ),
+];
+
+/// GP1 (`sweeps/pairs/gp1.toml`) at 10 N/mm, ξ = 0.05, 20 µm backlash and a 0.5 µm harmonic
+/// STE (a lane may change it), with `[system]` body `system` (none when empty), loaded through `Case::load`.
+fn system_case(dir: &std::path::Path, name: &str, system: &str) -> gearsweep::model::Case {
+    let pair = super::common::repo("sweeps/pairs/gp1.toml");
+    let mut toml = format!(
+        "pair = {:?}\n\
+         [dynamics]\ndamping_ratio = 0.05\n\
+         [operating]\nspeed_ratio = 1.0\nload_n_per_mm = 10.0\nbacklash_um = 20.0\n\
+         [excitation]\nste_amplitude_um = 0.5\n\
+         [integration]\nsteps_per_mesh = 256\n",
+        pair.to_str().unwrap()
+    );
+    if !system.is_empty() {
+        toml += &format!("[system]\n{system}");
+    }
+    let path = dir.join(format!("{}.toml", name.replace([' ', ','], "_")));
+    std::fs::write(&path, toml).unwrap();
+    gearsweep::model::Case::load(&path, &[]).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// A batch of every [`SYSTEMS`] variant (variant v on table v mod 2, both GP1's) at each speed
+/// ratio of `speeds` and STE amplitude of `stes`, lanes and system parameters built as a sweep would: `LaneParams` from the
+/// case's operating point at that speed, `SystemParams` from `SystemModel::lane` with the same
+/// initial x_d and rate. Returns the batch and, per lane, (variant, f_mesh, f_n, Ω).
+fn system_batch(
+    speeds: &[f64],
+    stes: &[f64],
+    sched: Schedule,
+) -> (Batch, Vec<(usize, f64, f64, f64)>) {
+    use gearsweep::model::Speed;
+    let dir = tempfile::tempdir().unwrap();
+    let mut batch = Batch {
+        schedule: sched,
+        tables: Vec::new(),
+        lanes: Vec::new(),
+        systems: Vec::new(),
+    };
+    let mut info = Vec::new();
+    for (v, (name, body, dof)) in SYSTEMS.iter().enumerate() {
+        let case = system_case(dir.path(), name, body);
+        let nodes = case.pair.node_table(sched.steps_per_mesh).unwrap();
+        // Two tables (both GP1's), each shared by variants of different D.
+        let table = (v % 2) as u32;
+        if batch.tables.len() <= v % 2 {
+            batch.tables.push(nodes.clone());
+        }
+        for (&ste, &omega) in stes.iter().flat_map(|a| speeds.iter().map(move |w| (a, w))) {
+            let mut point = case.point;
+            point.speed = Speed::Ratio(omega);
+            point.ste_amplitude_um = ste;
+            let lane = point.lane_params(&case.pair, &nodes, table);
+            let f_mesh = point.mesh_frequency_hz(&case.pair);
+            let sys = match &case.pair.system {
+                Some(s) => s.model.lane(
+                    f_mesh,
+                    point.normal_load_n(&case.pair),
+                    point.damping_ratio,
+                    lane.dte0_um,
+                    lane.velocity0,
+                ),
+                None => SystemParams {
+                    dof: 1,
+                    ..Default::default()
+                },
+            };
+            assert_eq!(sys.dof, *dof, "{name}: coordinates");
+            batch.lanes.push(lane);
+            batch.systems.push(sys);
+            info.push((v, f_mesh, case.pair.natural_frequency_hz(), omega));
+        }
+    }
+    (batch, info)
+}
+
+/// Largest deviation of the x_d metrics (mean, rms, min, max) relative to the DTE scale
+/// max(pp, |mean|) of `c`, and of the element-force extremes (elements 1..D) relative to each
+/// element's scale max(|φ_s|, max − min) of `cs`.
+fn system_deviation(
+    (c, cs): (&Metrics, &SystemState<f64>),
+    (g, gs): (&Metrics, &SystemState<f64>),
+    sp: &SystemParams<f64>,
+) -> (f64, f64) {
+    let scale = c.dte_pp_um.max(c.dte_mean_um.abs());
+    let dx = [
+        (c.dte_mean_um, g.dte_mean_um),
+        (c.dte_rms_um, g.dte_rms_um),
+        (c.dte_min_um, g.dte_min_um),
+        (c.dte_max_um, g.dte_max_um),
+    ]
+    .iter()
+    .map(|&(x, y)| rel(x, y, scale))
+    .fold(0.0, f64::max);
+    let df = (1..sp.dof as usize)
+        .flat_map(|e| {
+            let scale = sp.static_force[e]
+                .abs()
+                .max(cs.force_max[e] - cs.force_min[e]);
+            [
+                rel(cs.force_min[e], gs.force_min[e], scale),
+                rel(cs.force_max[e], gs.force_max[e], scale),
+            ]
+        })
+        .fold(0.0, f64::max);
+    (dx, df)
+}
+
+/// Lane classes of the system parity test: contact kept (no impact), periodic with impacts,
+/// aperiodic with impacts (chaotic, or a response still drifting at the end of the window).
+fn system_class(c: &Metrics) -> usize {
+    match (c.regime, c.period) {
+        (Regime::NoImpact, _) => 0,
+        (_, 0) => 2,
+        _ => 1,
+    }
+}
+
+/// Lanes with a lumped system on the GPU against the f64 CPU engine: GP1 with [`SYSTEMS`]
+/// (D = 1..5, one variant with bearing clearances) at six speed ratios 0.5..1.5 and two STE
+/// amplitudes (84 lanes; lanes of different D share a table, so the plan groups by table and
+/// coordinate count), over 400 mesh cycles × 256 steps = 102 400 steps per lane: three
+/// dispatches of ≤ 47 k steps, each invocation running well over 65 535 loop iterations in all
+/// (lavapipe would cut a dispatch short if the coordinate loops were not unrolled); then the
+/// same on 1 000-step dispatches, which must give bit-identical states.
+///
+/// Measured on lavapipe (Mesa 22.3.6, LLVM 15), worst deviation from the f64 CPU, x_d metrics
+/// (of the DTE scale max(pp, |mean|)) / element-force extremes (of max(|φ_s|, max − min)):
+/// - 42 lanes that keep contact: 2.9e-5 / 4.6e-5 (asserted ≤ 1e-4);
+/// - 14 periodic lanes with impacts (D ≤ 3): 3.7e-6 / 9.3e-6 (asserted ≤ 1e-4);
+/// - 28 aperiodic lanes with impacts: up to 6.9e-2 / 1.3e-1, as chaos or an unsettled drift
+///   amplifies f32 rounding. Every lane with impacts and both shafts (D = 3 "two shafts", 4, 5)
+///   is among them: the motor–load torsional mode (387–455 Hz) has a modal damping ratio of
+///   only 1.5e-3..2.3e-3 (element damping ratios are taken against each element's own
+///   effective mass), thousands of mesh cycles per e-fold, so they never settle to a period.
+///   Their regime and (zero) period still agree on every lane (asserted on ≥ 90 %).
+///
+/// Status, regime and period agree on every lane. Against the f32 CPU engine (kernel.rs at
+/// the shader's precision) the GPU is within 2.2e-6 on the lanes that keep contact or are
+/// periodic (asserted ≤ 1e-5), mostly 1e-8..1e-7 on the system lanes.
+#[test]
+fn system_lanes_match_the_f64_cpu() {
+    let Some(mut gpu) = default_gpu() else { return };
+    let speeds = [0.5, 0.7, 0.9, 1.1, 1.3, 1.5];
+    let (batch, info) = system_batch(&speeds, &[0.1, 0.5], sched(256, 250, 150));
+    assert!(batch.schedule.total_steps() > 2 * 47_000);
+    let (c_lanes, c_sys) = run_batch::<f64>(&batch, &Control::default()).unwrap();
+    let (f_lanes, f_sys) = run_batch::<f32>(&batch, &Control::default()).unwrap();
+    let (g_lanes, g_sys) = gpu.run_systems(&batch, &Control::default()).unwrap();
+    assert_eq!(g_sys.len(), batch.lanes.len());
+    let m = |s: &LaneState<f64>, i: usize| {
+        finalize(s, &batch.lanes[i], &batch.schedule, info[i].1, info[i].2)
+    };
+    let (mut worst_x, mut worst_f, mut worst32) = ([0.0f64; 3], [0.0f64; 3], [0.0f64; 3]);
+    let mut count = [0usize; 3];
+    let mut aperiodic_differ = Vec::new();
+    let mut dofs = [0usize; 6];
+    for i in 0..batch.lanes.len() {
+        let sp = &batch.systems[i];
+        let what = format!(
+            "lane {i} ({}, Ω = {}, A = {} µm)",
+            SYSTEMS[info[i].0].0, info[i].3, batch.lanes[i].ste_amplitude_um
+        );
+        let (c, g) = (m(&c_lanes[i], i), m(&g_lanes[i], i));
+        assert_eq!(g_lanes[i].status, c_lanes[i].status, "{what}: status");
+        assert!(c.converged, "{what}: diverged on the CPU");
+        assert_eq!(
+            g_lanes[i].poincare,
+            batch.schedule.record_mesh_cycles + 1,
+            "{what}: Poincaré samples"
+        );
+        if sp.dof == 1 {
+            assert_eq!(
+                g_sys[i], c_sys[i],
+                "{what}: an SDOF lane's system state is its initial one"
+            );
+        }
+        let k = system_class(&c);
+        count[k] += 1;
+        dofs[sp.dof as usize] += 1;
+        let (dx, df) = system_deviation((&c, &c_sys[i]), (&g, &g_sys[i]), sp);
+        let f = m(&f_lanes[i], i);
+        let (fx, ff) = system_deviation((&f, &f_sys[i]), (&g, &g_sys[i]), sp);
+        eprintln!(
+            "{what}: D = {}, {:?}, period {}, pp {:.3} µm: vs f64 x_d {dx:.1e} forces {df:.1e}; \
+             vs f32 CPU {:.1e}",
+            sp.dof,
+            c.regime,
+            c.period,
+            c.dte_pp_um,
+            fx.max(ff)
+        );
+        worst_x[k] = worst_x[k].max(dx);
+        worst_f[k] = worst_f[k].max(df);
+        worst32[k] = worst32[k].max(fx.max(ff));
+        if k == 2 {
+            if (g.regime, g.period) != (c.regime, c.period) {
+                aperiodic_differ.push(i);
+            }
+            continue;
+        }
+        assert_eq!((g.regime, g.period), (c.regime, c.period), "{what}: regime");
+        assert!(dx <= 1e-4, "{what}: x_d metrics deviate by {dx:.2e}");
+        assert!(df <= 1e-4, "{what}: element forces deviate by {df:.2e}");
+        assert!(
+            fx.max(ff) <= 1e-5,
+            "{what}: f32 CPU and GPU differ by {fx:.2e} / {ff:.2e}"
+        );
+    }
+    let e3 = |w: [f64; 3]| format!("{:.2e} / {:.2e} / {:.2e}", w[0], w[1], w[2]);
+    eprintln!(
+        "system parity: {} lanes ({count:?} contact / periodic impacting / aperiodic impacting), \
+         worst vs f64: x_d {}, element forces {}; vs f32 CPU {}; aperiodic lanes with another \
+         regime or period: {aperiodic_differ:?}",
+        batch.lanes.len(),
+        e3(worst_x),
+        e3(worst_f),
+        e3(worst32)
+    );
+    assert!(
+        dofs[1..].iter().all(|&n| n >= 12) && count[0] >= 20 && count[1] >= 8,
+        "coverage: {dofs:?} lanes per D, {count:?} per class"
+    );
+    assert!(
+        aperiodic_differ.len() * 10 <= count[2],
+        "aperiodic lanes whose regime or period differ: {aperiodic_differ:?}"
+    );
+    // Chunking is invisible: 1 000-step dispatches give bit-identical states.
+    let mut small = gpu_with(GpuOptions {
+        max_chunk_steps: Some(1000),
+        ..Default::default()
+    });
+    let again = small.run_systems(&batch, &Control::default()).unwrap();
+    assert!(
+        again.0 == g_lanes && again.1 == g_sys,
+        "chunk size changed the results"
+    );
+}
+
+/// Throughput of D = 5 system lanes and of SDOF lanes on the f64 and f32 CPU engines and the
+/// GPU engine: 4 096 GP1 lanes (the "full" and "sdof" variants of [`SYSTEMS`], speed ratios
+/// 0.5..1.5, A = 0.5 µm) × 80 mesh cycles × 256 steps, one timed run per engine after an untimed
+/// warm-up of the GPU (pipeline compilation, buffers). Prints lane-steps/s; not a check.
+/// `cargo test --release --test it gpu::system_lane_throughput -- --ignored --nocapture`
+#[test]
+#[ignore = "a measurement: run with --ignored --nocapture (release)"]
+fn system_lane_throughput() {
+    use gearsweep::integrators::cpu::{CpuEngine, Precision};
+    use std::time::Instant;
+    let Some(mut gpu) = default_gpu() else { return };
+    let lanes = 4096;
+    let speeds: Vec<f64> = (0..lanes)
+        .map(|i| 0.5 + (i as f64 + 0.5) / lanes as f64)
+        .collect();
+    let (all, _) = system_batch(&speeds, &[0.5], sched(256, 40, 40));
+    let pick = |variant: usize| {
+        let mut b = all.clone();
+        let r = variant * lanes..(variant + 1) * lanes;
+        b.lanes = all.lanes[r.clone()].to_vec();
+        b.systems = all.systems[r].to_vec();
+        for l in &mut b.lanes {
+            l.table = 0;
+        }
+        b.tables.truncate(1);
+        b
+    };
+    for (name, variant) in [("D = 5", 5), ("SDOF", 0)] {
+        let batch = pick(variant);
+        assert!(batch.systems.iter().all(|s| s.dof == SYSTEMS[variant].2));
+        let warm = Batch {
+            schedule: sched(256, 1, 1),
+            ..batch.clone()
+        };
+        let t = Instant::now();
+        gpu.run_systems(&warm, &Control::default()).unwrap();
+        eprintln!(
+            "THROUGHPUT {name}: warm-up run (compiles a D > 1 pipeline on its first use) {:.2} s",
+            t.elapsed().as_secs_f64()
+        );
+        let mut engines: Vec<(&str, Box<dyn Engine>)> = vec![
+            (
+                "cpu f64",
+                Box::new(CpuEngine {
+                    precision: Precision::F64,
+                }),
+            ),
+            (
+                "cpu f32",
+                Box::new(CpuEngine {
+                    precision: Precision::F32,
+                }),
+            ),
+        ];
+        let t = Instant::now();
+        gpu.run_systems(&batch, &Control::default()).unwrap();
+        let g = t.elapsed().as_secs_f64();
+        let ls = batch.lane_steps() as f64;
+        eprintln!(
+            "THROUGHPUT {name}: {lanes} lanes × {} steps: gpu ({}) {:.3e} lane-steps/s ({g:.2} s)",
+            batch.schedule.total_steps(),
+            gpu.describe(),
+            ls / g
+        );
+        for (label, e) in &mut engines {
+            let t = Instant::now();
+            e.run_systems(&batch, &Control::default()).unwrap();
+            let s = t.elapsed().as_secs_f64();
+            eprintln!(
+                "THROUGHPUT {name}: {label} ({}) {:.3e} lane-steps/s ({s:.2} s)",
+                e.describe(),
+                ls / s
+            );
+        }
     }
 }

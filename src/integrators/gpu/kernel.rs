@@ -1,10 +1,18 @@
-//! The RK4 compute pipeline: the WGSL source, its explicit bind-group layout and the pipeline
-//! specialised for one workgroup size.
+//! The RK4 compute pipeline: the WGSL source, its explicit bind-group layout and the pipelines
+//! specialised for one workgroup size (per slot count, coordinate count and table memory).
 
 use super::context::GpuContext;
 use crate::error::{Error, Result};
-use crate::model::layout::{ChunkUniform, LANE_PARAMS_F32_BYTES, LANE_STATE_F32_BYTES};
+use crate::model::layout::{
+    ChunkUniform, SystemParams, SystemState, LANE_PARAMS_F32_BYTES, LANE_STATE_F32_BYTES, MAX_DOF,
+};
 use std::num::NonZeroU64;
+use std::sync::OnceLock;
+
+/// Size of the WGSL `SystemParams` struct \[bytes\] (binding 5's element).
+pub const SYSTEM_PARAMS_F32_BYTES: usize = std::mem::size_of::<SystemParams<f32>>();
+/// Size of the WGSL `SystemState` struct \[bytes\] (binding 6's element).
+pub const SYSTEM_STATE_F32_BYTES: usize = std::mem::size_of::<SystemState<f32>>();
 
 /// The WGSL source of the kernel body (`shaders/rk4.wgsl`); the generated prelude
 /// ([`crate::model::layout::wgsl_prelude`]) goes before it, an entry-point file after it.
@@ -23,13 +31,25 @@ pub const DEFAULT_WORKGROUP_SIZE: u32 = 64;
 
 pub use crate::model::layout::UNIFORM_TABLE_VEC4S;
 
-/// The pipelines (one per tooth-pair slot count and table memory) and their bind-group layout.
+/// Pipelines of one coordinate count: `SLOTS` = 1, 2, 3 × `TABLES_IN_UNIFORM` = false, true.
+type PipelineSet<P> = [[P; 2]; 3];
+
+/// The pipelines (one per tooth-pair slot count, coordinate count and table memory) and their
+/// bind-group layout.
 pub struct Rk4Kernel {
     /// Layout of group 0 (see [`Rk4Kernel::new`] for the bindings).
     pub layout: wgpu::BindGroupLayout,
-    /// Pipelines for `SLOTS` = 1, 2, 3 × `TABLES_IN_UNIFORM` = false, true, specialised with
-    /// `WG` = [`Rk4Kernel::workgroup_size`].
-    pipelines: [[wgpu::ComputePipeline; 2]; 3],
+    /// SDOF pipelines (`DOF` = 1) for `SLOTS` = 1, 2, 3 × `TABLES_IN_UNIFORM` = false, true,
+    /// specialised with `WG` = [`Rk4Kernel::workgroup_size`], compiled up front.
+    pipelines: PipelineSet<wgpu::ComputePipeline>,
+    /// The same for `DOF` = 2..=MAX_DOF (index `DOF − 2`), compiled on first use: one D = 5
+    /// pipeline takes about 0.9 s on lavapipe (measured on 2 busy cores), so all 24 up front
+    /// would add an estimated 10–20 s to every engine start, for runs that mostly never use them.
+    sys_pipelines: [PipelineSet<OnceLock<wgpu::ComputePipeline>>; MAX_DOF - 1],
+    /// The shader module and pipeline layout the lazy pipelines are compiled from.
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
+    device: wgpu::Device,
     /// Lanes per workgroup.
     pub workgroup_size: u32,
     /// Bytes of the uniform table copy (binding 4).
@@ -85,7 +105,11 @@ impl Rk4Kernel {
     /// 2. storage, read: the batch's node tables as `vec4<f32>` (two per node, 2M + 1 nodes per
     ///    table: node 2M repeats node 0);
     /// 3. storage, read_write: `LaneState<f32>` per lane (state + accumulators between chunks);
-    /// 4. uniform: the same tables when they fit in 64 KiB (read when `TABLES_IN_UNIFORM`).
+    /// 4. uniform: the same tables when they fit in 64 KiB (read when `TABLES_IN_UNIFORM`);
+    /// 5. storage, read: [`SystemParams<f32>`] per lane (lumped systems, read when `DOF` > 1;
+    ///    a one-element dummy for SDOF batches);
+    /// 6. storage, read_write: [`SystemState<f32>`] per lane (coordinates 1..DOF, their rates
+    ///    and element-force extremes between chunks, when `DOF` > 1; else a dummy).
     pub fn new(ctx: &GpuContext, workgroup_size: u32, subgroup_loads: bool) -> Result<Self> {
         if subgroup_loads && !subgroup_loads_supported(ctx, workgroup_size) {
             return Err(Error::Gpu(format!(
@@ -147,6 +171,10 @@ impl Rk4Kernel {
                     },
                     count: None,
                 },
+                // 5: system parameters.
+                storage(5, true, SYSTEM_PARAMS_F32_BYTES),
+                // 6: system states.
+                storage(6, false, SYSTEM_STATE_F32_BYTES),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -154,43 +182,89 @@ impl Rk4Kernel {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = |slots: u32, uniform: bool| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("rk4"),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some(ENTRY_POINT),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &[
-                        ("WG", workgroup_size as f64),
-                        ("SLOTS", slots as f64),
-                        ("TABLES_IN_UNIFORM", uniform as u8 as f64),
-                    ],
-                    // The kernel uses no workgroup memory.
-                    zero_initialize_workgroup_memory: false,
-                },
-                cache: None,
-            })
-        };
-        let pipelines = [1, 2, 3].map(|s| [pipeline(s, false), pipeline(s, true)]);
+        let pipelines = [1, 2, 3].map(|s| {
+            [false, true]
+                .map(|u| compile(device, &pipeline_layout, &module, workgroup_size, (s, 1, u)))
+        });
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("compiling rk4.wgsl: {e}")));
         }
         Ok(Self {
             layout,
             pipelines,
+            sys_pipelines: Default::default(),
+            module,
+            pipeline_layout,
+            device: device.clone(),
             workgroup_size,
             uniform_table_bytes,
             subgroup_loads,
         })
     }
 
-    /// The pipeline for lanes with `slots` tooth-pair slots (1..=3), reading the tables from
-    /// the uniform copy when `uniform_tables`.
-    pub fn pipeline(&self, slots: u32, uniform_tables: bool) -> Result<&wgpu::ComputePipeline> {
-        match slots {
-            1..=3 => Ok(&self.pipelines[slots as usize - 1][uniform_tables as usize]),
-            _ => Err(Error::input("slots", slots, "must be 1, 2 or 3")),
+    /// The pipeline for lanes with `slots` tooth-pair slots (1..=3) and `dof` coordinates
+    /// (1..=MAX_DOF), reading the tables from the uniform copy when `uniform_tables`. The
+    /// `dof` > 1 pipelines are compiled on their first use.
+    pub fn pipeline(
+        &self,
+        slots: u32,
+        dof: u32,
+        uniform_tables: bool,
+    ) -> Result<&wgpu::ComputePipeline> {
+        if !(1..=3).contains(&slots) {
+            return Err(Error::input("slots", slots, "must be 1, 2 or 3"));
+        }
+        let (s, u) = (slots as usize - 1, uniform_tables as usize);
+        match dof as usize {
+            1 => Ok(&self.pipelines[s][u]),
+            d @ 2..=MAX_DOF => {
+                let cell = &self.sys_pipelines[d - 2][s][u];
+                if let Some(p) = cell.get() {
+                    return Ok(p);
+                }
+                let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+                let p = compile(
+                    &self.device,
+                    &self.pipeline_layout,
+                    &self.module,
+                    self.workgroup_size,
+                    (slots, dof, uniform_tables),
+                );
+                if let Some(e) = pollster::block_on(scope.pop()) {
+                    return Err(Error::Gpu(format!(
+                        "compiling rk4.wgsl for {dof} coordinates: {e}"
+                    )));
+                }
+                Ok(cell.get_or_init(|| p))
+            }
+            _ => Err(Error::input("dof", dof, format!("must be 1..={MAX_DOF}"))),
         }
     }
+}
+
+/// The pipeline of `module` for `(SLOTS, DOF, TABLES_IN_UNIFORM)` with `WG` = `workgroup_size`.
+fn compile(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    workgroup_size: u32,
+    (slots, dof, uniform): (u32, u32, bool),
+) -> wgpu::ComputePipeline {
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("rk4"),
+        layout: Some(layout),
+        module,
+        entry_point: Some(ENTRY_POINT),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants: &[
+                ("WG", workgroup_size as f64),
+                ("SLOTS", slots as f64),
+                ("TABLES_IN_UNIFORM", uniform as u8 as f64),
+                ("DOF", dof as f64),
+            ],
+            // The kernel uses no workgroup memory.
+            zero_initialize_workgroup_memory: false,
+        },
+        cache: None,
+    })
 }

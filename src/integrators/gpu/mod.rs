@@ -2,12 +2,14 @@
 //!
 //! - [`context`]: instance, adapter selection (`--adapter NAME`, [`context::ADAPTER_ENV`]),
 //!   device with the adapter's limits;
-//! - [`kernel`]: the shader, its bind-group layout and the pipeline for one workgroup size;
+//! - [`kernel`]: the shader, its bind-group layout and the pipelines for one workgroup size
+//!   (per slot count, coordinate count — SDOF or a lumped `[system]` — and table memory);
 //! - [`runner`]: lane ordering/padding, limit-based batching, chunked dispatch, read-back.
 //!
 //! The engine uploads parameters, tables and initial states once per batch, integrates in
 //! chunks (progress and cancellation between chunks) and reads back only the final
-//! `LaneState`s; the host turns them into metrics with [`crate::model::finalize`].
+//! `LaneState`s (and, for lanes with a lumped system, their `SystemState`s); the host turns them
+//! into metrics with [`crate::model::finalize`].
 
 pub mod context;
 pub mod kernel;
@@ -123,16 +125,7 @@ impl Engine for GpuEngine {
     }
 
     fn run_systems(&mut self, batch: &Batch, ctl: &Control) -> Result<super::Finals> {
-        batch.check_systems()?;
-        if (0..batch.lanes.len()).any(|i| batch.dof(i) > 1) {
-            return Err(crate::Error::Gpu(
-                "lanes with a [system] (more than one coordinate) are not yet on the GPU engine"
-                    .into(),
-            ));
-        }
-        let states = self
-            .runner
-            .run(&self.ctx.device, &self.ctx.queue, &self.kernel, batch, ctl)?;
-        Ok((states, vec![Default::default(); batch.systems.len()]))
+        self.runner
+            .run(&self.ctx.device, &self.ctx.queue, &self.kernel, batch, ctl)
     }
 }

@@ -2,19 +2,22 @@
 //! limits, buffers (allocated once, reused across batches and runs), chunked dispatch with
 //! progress and cancellation between chunks, and read-back of the final `LaneState`s only.
 //!
-//! Plan (pure, see [`plan`]): lanes are sorted by (slots, table) and every table group is padded
-//! to a multiple of the workgroup size, so each workgroup integrates lanes of one table; the
-//! padded lane list is cut into batches of one slot count (one pipeline) that fit the
-//! storage-binding and buffer-size limits, each with the contiguous range of tables it
-//! references. A batch is dispatched as a 2-D grid
+//! Plan (pure, see [`plan`]): lanes are sorted by (slots, coordinates, table) and every such
+//! group is padded to a multiple of the workgroup size (with copies of the group's own lanes),
+//! so each workgroup integrates lanes of one table and one coordinate count;
+//! the padded lane list is cut into batches of one slot count and one coordinate count (one
+//! pipeline) that fit the storage-binding and buffer-size limits, each with the contiguous range
+//! of tables it references. A batch is dispatched as a 2-D grid
 //! (x ≤ 65 535 workgroups per row) in chunks of at most [`BatchLimits::max_chunk_steps`] steps.
+//! Lanes with a lumped system (`dof` > 1) also upload their `SystemParams` and read back their
+//! `SystemState` (bindings 5 and 6; one-element dummies for SDOF batches).
 
-use super::kernel::Rk4Kernel;
+use super::kernel::{Rk4Kernel, SYSTEM_PARAMS_F32_BYTES, SYSTEM_STATE_F32_BYTES};
 use crate::error::{Error, Result};
-use crate::integrators::{kernel as cpu_kernel, Batch, Control};
+use crate::integrators::{kernel as cpu_kernel, Batch, Control, Finals};
 use crate::model::layout::{
-    ChunkUniform, LaneParams, LaneState, LANE_PARAMS_F32_BYTES, LANE_STATE_F32_BYTES, MAX_PERIOD,
-    NODE_STRIDE,
+    ChunkUniform, LaneParams, LaneState, SystemParams, SystemState, LANE_PARAMS_F32_BYTES,
+    LANE_STATE_F32_BYTES, MAX_DOF, MAX_PERIOD, NODE_STRIDE,
 };
 
 /// Loop iterations one invocation may run per dispatch. Mesa llvmpipe/lavapipe silently ends
@@ -30,7 +33,11 @@ pub const MAX_LANE_STEPS_PER_DISPATCH: u64 = 1 << 30;
 /// Steps per dispatch that keep an invocation's loop iterations within
 /// [`LOOP_ITERATION_BUDGET`]: one per step, plus (if the compiler keeps it as a loop) the
 /// Poincaré update's `MAX_PERIOD + 1` per mesh cycle and a few loop entries (the window start's
-/// clearing loops, 16 + 10, fit the `2·per_cycle` margin).
+/// clearing loops, 16 + 10, fit the `2·per_cycle` margin). The same bound holds for lanes with
+/// a lumped system: their loops over coordinates have trip counts fixed by the `DOF` pipeline
+/// constant (≤ 5) and are unrolled by lavapipe's compiler (measured: 47 k-step dispatches of
+/// D = 2..5 lanes give the states of 1 000-step ones, bit for bit, and the CPU's metrics; a
+/// loop kept as a loop would cost ~200 iterations per step at D = 5 and cut them short).
 pub fn loop_safe_chunk_steps(steps_per_mesh: u32) -> u32 {
     let m = steps_per_mesh.max(1) as u64;
     let per_cycle = MAX_PERIOD as u64 + 1;
@@ -118,6 +125,8 @@ pub struct PlannedBatch {
     pub tables: std::ops::Range<usize>,
     /// Tooth-pair slots of every lane of the batch (selects the pipeline).
     pub slots: u32,
+    /// Coordinates of every lane of the batch (1: SDOF; selects the pipeline).
+    pub dof: u32,
     /// The batch's tables fit the uniform copy and are read from it.
     pub uniform_tables: bool,
 }
@@ -152,9 +161,16 @@ pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
                 "must be 1, 2 or 3",
             ));
         }
+        if batch.dof(i) as usize > MAX_DOF {
+            return Err(Error::input(
+                format!("systems[{i}].dof"),
+                batch.dof(i),
+                format!("must be 1..={MAX_DOF}"),
+            ));
+        }
     }
     let mut order: Vec<usize> = (0..batch.lanes.len()).collect();
-    let key = |i: usize| (batch.lanes[i].slots, batch.lanes[i].table);
+    let key = |i: usize| (batch.lanes[i].slots, batch.dof(i), batch.lanes[i].table);
     order.sort_by_key(|&i| key(i));
     let mut slots = Vec::with_capacity(order.len() + wg);
     let mut source = Vec::with_capacity(order.len() + wg);
@@ -183,14 +199,14 @@ pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
     let mut batches: Vec<PlannedBatch> = Vec::new();
     let mut start = 0;
     while start < slots.len() {
-        let (s0, t0) = key(source[start]);
+        let (s0, d0, t0) = key(source[start]);
         let t0 = t0 as usize;
         let mut end = start;
         let mut t1 = t0;
         while end < slots.len() {
-            let (s, t) = key(source[end]);
+            let (s, d, t) = key(source[end]);
             let t = t as usize;
-            if s != s0 || end - start + wg > max_lanes || t + 1 - t0 > max_tables {
+            if s != s0 || d != d0 || end - start + wg > max_lanes || t + 1 - t0 > max_tables {
                 break;
             }
             t1 = t;
@@ -200,6 +216,7 @@ pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
             lanes: start..end,
             tables: t0..t1 + 1,
             slots: s0,
+            dof: d0,
             uniform_tables,
         });
         start = end;
@@ -225,12 +242,17 @@ fn device_tables(batch: &Batch, range: std::ops::Range<usize>) -> Vec<f32> {
 pub struct Buffers {
     lanes: usize,
     table_bytes: u64,
+    /// Lanes the system buffers hold (0: one-element dummies, for SDOF runs).
+    sys_lanes: usize,
     uniform: wgpu::Buffer,
     params: wgpu::Buffer,
     tables: wgpu::Buffer,
     states: wgpu::Buffer,
     staging: wgpu::Buffer,
     utables: wgpu::Buffer,
+    sys_params: wgpu::Buffer,
+    sys_states: wgpu::Buffer,
+    sys_staging: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
 }
 
@@ -240,6 +262,7 @@ impl Buffers {
         kernel: &Rk4Kernel,
         lanes: usize,
         table_bytes: u64,
+        sys_lanes: usize,
     ) -> Result<Self> {
         use wgpu::BufferUsages as U;
         let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
@@ -275,6 +298,23 @@ impl Buffers {
             kernel.uniform_table_bytes,
             U::UNIFORM | U::COPY_DST,
         );
+        let sys_n = sys_lanes.max(1);
+        let sys_params = buf(
+            "system params",
+            (sys_n * SYSTEM_PARAMS_F32_BYTES) as u64,
+            U::STORAGE | U::COPY_DST,
+        );
+        let sys_state_bytes = (sys_n * SYSTEM_STATE_F32_BYTES) as u64;
+        let sys_states = buf(
+            "system states",
+            sys_state_bytes,
+            U::STORAGE | U::COPY_DST | U::COPY_SRC,
+        );
+        let sys_staging = buf(
+            "system state read-back",
+            sys_state_bytes,
+            U::MAP_READ | U::COPY_DST,
+        );
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("rk4"),
             layout: &kernel.layout,
@@ -299,6 +339,14 @@ impl Buffers {
                     binding: 4,
                     resource: utables.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: sys_params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: sys_states.as_entire_binding(),
+                },
             ],
         });
         let e1 = pollster::block_on(val.pop());
@@ -311,12 +359,16 @@ impl Buffers {
         Ok(Self {
             lanes,
             table_bytes,
+            sys_lanes,
             uniform,
             params,
             tables,
             states,
             staging,
             utables,
+            sys_params,
+            sys_states,
+            sys_staging,
             bind_group,
         })
     }
@@ -352,7 +404,9 @@ impl Runner {
         }
     }
 
-    /// Integrates every lane of `batch` on `device`; returns the final states in lane order.
+    /// Integrates every lane of `batch` on `device`; returns the final states in lane order and,
+    /// when `batch.systems` is not empty, the final system states (one per lane; an SDOF lane's
+    /// is its initial state, as on the CPU engine).
     pub fn run(
         &mut self,
         device: &wgpu::Device,
@@ -360,9 +414,10 @@ impl Runner {
         kernel: &Rk4Kernel,
         batch: &Batch,
         ctl: &Control,
-    ) -> Result<Vec<LaneState<f64>>> {
+    ) -> Result<Finals> {
         let sched = batch.schedule;
         sched.validate()?;
+        batch.check_systems()?;
         if kernel.workgroup_size != self.limits.workgroup_size {
             return Err(Error::Gpu(
                 "kernel and runner disagree on the workgroup size".into(),
@@ -380,13 +435,26 @@ impl Runner {
         }
         let plan = plan(batch, &self.limits)?;
         let mut out = vec![LaneState::<f64>::default(); batch.lanes.len()];
+        // SDOF lanes keep their initial system state (the CPU engine's `store` skips D = 1).
+        let mut out_sys: Vec<SystemState<f64>> = batch
+            .systems
+            .iter()
+            .map(|s| cpu_kernel::initial_system_state(&s.map(|x| x as f32)).map(f64::from))
+            .collect();
         if batch.lanes.is_empty() {
-            return Ok(out);
+            return Ok((out, out_sys));
         }
         // Buffers for the largest batch (kept if the previous run's are big enough).
         let need_lanes = plan
             .batches
             .iter()
+            .map(|b| b.lanes.len())
+            .max()
+            .unwrap_or(0);
+        let need_sys_lanes = plan
+            .batches
+            .iter()
+            .filter(|b| b.dof > 1)
             .map(|b| b.lanes.len())
             .max()
             .unwrap_or(0);
@@ -397,14 +465,18 @@ impl Runner {
             .max()
             .unwrap_or(0) as u64
             * device_table_bytes(batch);
-        if self
-            .buffers
-            .as_ref()
-            .is_none_or(|b| b.lanes < need_lanes || b.table_bytes < need_tables)
-        {
+        if self.buffers.as_ref().is_none_or(|b| {
+            b.lanes < need_lanes || b.table_bytes < need_tables || b.sys_lanes < need_sys_lanes
+        }) {
             self.buffers = None; // free the old ones first
             self.uploaded = None;
-            self.buffers = Some(Buffers::new(device, kernel, need_lanes, need_tables)?);
+            self.buffers = Some(Buffers::new(
+                device,
+                kernel,
+                need_lanes,
+                need_tables,
+                need_sys_lanes,
+            )?);
         }
         let Some(bufs) = self.buffers.as_ref() else {
             return Err(Error::Gpu("buffers missing".into()));
@@ -417,7 +489,8 @@ impl Runner {
         let result = (|| -> Result<()> {
             for pb in &plan.batches {
                 let n = pb.lanes.len();
-                let pipeline = kernel.pipeline(pb.slots, pb.uniform_tables)?;
+                let sys = pb.dof > 1;
+                let pipeline = kernel.pipeline(pb.slots, pb.dof, pb.uniform_tables)?;
                 let real = plan.lanes[pb.lanes.clone()]
                     .iter()
                     .filter(|s| s.is_some())
@@ -447,6 +520,16 @@ impl Runner {
                 }
                 queue.write_buffer(&bufs.states, 0, bytemuck::cast_slice(&states));
                 drop((params, states));
+                if sys {
+                    let sp: Vec<SystemParams<f32>> = plan.source[pb.lanes.clone()]
+                        .iter()
+                        .map(|&i| batch.systems[i].map(|x| x as f32))
+                        .collect();
+                    let ss: Vec<SystemState<f32>> =
+                        sp.iter().map(cpu_kernel::initial_system_state).collect();
+                    queue.write_buffer(&bufs.sys_params, 0, bytemuck::cast_slice(&sp));
+                    queue.write_buffer(&bufs.sys_states, 0, bytemuck::cast_slice(&ss));
+                }
 
                 let wg = self.limits.workgroup_size;
                 let groups = (n / wg as usize) as u32;
@@ -454,6 +537,8 @@ impl Runner {
                 let chunk = self.limits.chunk_steps(m, n);
                 let mut pending: Option<(wgpu::SubmissionIndex, u64)> = None;
                 let mut k = 0u32;
+                let bytes = (n * LANE_STATE_F32_BYTES) as u64;
+                let sys_bytes = (n * SYSTEM_STATE_F32_BYTES) as u64;
                 loop {
                     if ctl.cancelled() {
                         if let Some((idx, _)) = pending.take() {
@@ -477,9 +562,17 @@ impl Runner {
                         pass.set_bind_group(0, &bufs.bind_group, &[]);
                         pass.dispatch_workgroups(gx, gy, 1);
                     }
-                    let bytes = (n * LANE_STATE_F32_BYTES) as u64;
                     if last {
                         enc.copy_buffer_to_buffer(&bufs.states, 0, &bufs.staging, 0, bytes);
+                        if sys {
+                            enc.copy_buffer_to_buffer(
+                                &bufs.sys_states,
+                                0,
+                                &bufs.sys_staging,
+                                0,
+                                sys_bytes,
+                            );
+                        }
                     }
                     let idx = queue.submit([enc.finish()]);
                     // Keep one chunk in flight: wait for the previous one, then report it.
@@ -497,30 +590,21 @@ impl Runner {
                     ctl.tick(ticks);
                 }
                 // Read back the summaries only.
-                let bytes = (n * LANE_STATE_F32_BYTES) as u64;
-                let slice = bufs.staging.slice(..bytes);
-                let (tx, rx) = std::sync::mpsc::channel();
-                slice.map_async(wgpu::MapMode::Read, move |r| {
-                    let _ = tx.send(r);
-                });
-                device
-                    .poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(|e| Error::Gpu(format!("waiting for the read-back: {e}")))?;
-                rx.recv()
-                    .map_err(|_| Error::Gpu("read-back callback dropped".into()))?
-                    .map_err(|e| Error::Gpu(format!("mapping the read-back buffer: {e}")))?;
-                {
-                    let view = slice
-                        .get_mapped_range()
-                        .map_err(|e| Error::Gpu(format!("read-back view: {e}")))?;
-                    let got: Vec<LaneState<f32>> = bytemuck::pod_collect_to_vec(&view);
+                let got: Vec<LaneState<f32>> = read_back(device, &bufs.staging, bytes)?;
+                for (s, slot) in got.iter().zip(&plan.lanes[pb.lanes.clone()]) {
+                    if let Some(i) = slot {
+                        out[*i] = s.to_f64();
+                    }
+                }
+                if sys {
+                    let got: Vec<SystemState<f32>> =
+                        read_back(device, &bufs.sys_staging, sys_bytes)?;
                     for (s, slot) in got.iter().zip(&plan.lanes[pb.lanes.clone()]) {
                         if let Some(i) = slot {
-                            out[*i] = s.to_f64();
+                            out_sys[*i] = s.map(f64::from);
                         }
                     }
                 }
-                bufs.staging.unmap();
             }
             Ok(())
         })();
@@ -529,6 +613,34 @@ impl Runner {
         if let Some(e) = err {
             return Err(Error::Gpu(format!("dispatch: {e}")));
         }
-        Ok(out)
+        Ok((out, out_sys))
     }
+}
+
+/// Maps the first `bytes` of the read-back buffer `staging` (its copy submitted), copies them
+/// out as `T`s and unmaps it.
+fn read_back<T: bytemuck::Pod>(
+    device: &wgpu::Device,
+    staging: &wgpu::Buffer,
+    bytes: u64,
+) -> Result<Vec<T>> {
+    let slice = staging.slice(..bytes);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| Error::Gpu(format!("waiting for the read-back: {e}")))?;
+    rx.recv()
+        .map_err(|_| Error::Gpu("read-back callback dropped".into()))?
+        .map_err(|e| Error::Gpu(format!("mapping the read-back buffer: {e}")))?;
+    let got = {
+        let view = slice
+            .get_mapped_range()
+            .map_err(|e| Error::Gpu(format!("read-back view: {e}")))?;
+        bytemuck::pod_collect_to_vec(&view)
+    };
+    staging.unmap();
+    Ok(got)
 }
