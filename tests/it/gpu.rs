@@ -1162,7 +1162,8 @@ fn system_class(c: &Metrics) -> usize {
 /// coordinate count), over 400 mesh cycles × 256 steps = 102 400 steps per lane: three
 /// dispatches of ≤ 47 k steps, each invocation running well over 65 535 loop iterations in all
 /// (lavapipe would cut a dispatch short if the coordinate loops were not unrolled); then the
-/// same on 1 000-step dispatches, which must give bit-identical states.
+/// same on 1 000-step dispatches, and with the portable entry point reading the tables from
+/// storage, which must all give bit-identical states.
 ///
 /// Measured on lavapipe (Mesa 22.3.6, LLVM 15), worst deviation from the f64 CPU, x_d metrics
 /// (of the DTE scale max(pp, |mean|)) / element-force extremes (of max(|φ_s|, max − min)):
@@ -1265,7 +1266,8 @@ fn system_lanes_match_the_f64_cpu() {
         aperiodic_differ.len() * 10 <= count[2],
         "aperiodic lanes whose regime or period differ: {aperiodic_differ:?}"
     );
-    // Chunking is invisible: 1 000-step dispatches give bit-identical states.
+    // Chunking is invisible: 1 000-step dispatches give bit-identical states; so are the
+    // portable entry point (no subgroup table reads) and the storage-buffer tables.
     let mut small = gpu_with(GpuOptions {
         max_chunk_steps: Some(1000),
         ..Default::default()
@@ -1274,6 +1276,16 @@ fn system_lanes_match_the_f64_cpu() {
     assert!(
         again.0 == g_lanes && again.1 == g_sys,
         "chunk size changed the results"
+    );
+    let mut plain = gpu_with(GpuOptions {
+        tables: TableMemory::Storage,
+        subgroup_loads: Some(false),
+        ..Default::default()
+    });
+    let again = plain.run_systems(&batch, &Control::default()).unwrap();
+    assert!(
+        again.0 == g_lanes && again.1 == g_sys,
+        "the entry point or table memory changed the results"
     );
 }
 
