@@ -31,6 +31,10 @@ pub struct Args {
     /// Log scale on y.
     #[arg(long)]
     pub log_y: bool,
+    /// Mesh energy fraction (0..1, default 0.10) from which a [system] mode recorded in the
+    /// run's run.json gets a resonance line.
+    #[arg(long, value_name = "FRACTION")]
+    pub mode_energy_threshold: Option<f64>,
     /// Output file: .png, .svg or .csv.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -93,10 +97,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         name: None,
         log_y: args.log_y,
         speed_axis: speed_axis(&args.speed_axis)?,
+        mode_energy_threshold: args
+            .mode_energy_threshold
+            .map(|v| maps::check_mode_energy_threshold("--mode-energy-threshold", v))
+            .transpose()?,
     };
     input_file("RESULTS", &args.results, "a sweep's results.csv")?;
     let t = ResultsTable::read(&args.results)?;
-    let d = ViewData::curve(&t, &spec)?;
+    let res = gearsweep::sweep::output::resonance_of_run(
+        args.results.parent().unwrap_or(std::path::Path::new(".")),
+    );
+    let d = ViewData::curve_with(&t, &spec, &res)?;
     for n in &d.notes {
         eprintln!("note: {n}");
     }

@@ -23,6 +23,10 @@ pub struct Args {
     /// Combine the rows of a cell (every other varying swept column): max, min or mean.
     #[arg(long, value_name = "max|min|mean")]
     pub reduce: Option<String>,
+    /// Mesh energy fraction (0..1, default 0.10) from which a [system] mode recorded in the
+    /// run's run.json gets a resonance line.
+    #[arg(long, value_name = "FRACTION")]
+    pub mode_energy_threshold: Option<f64>,
     /// Output file: .png or .svg picture, or .csv matrix (rows y, columns x).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -46,6 +50,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .as_deref()
             .map(|r| maps::Reduce::parse("--reduce", r))
             .transpose()?,
+        mode_energy_threshold: args
+            .mode_energy_threshold
+            .map(|v| maps::check_mode_energy_threshold("--mode-energy-threshold", v))
+            .transpose()?,
         ..MapSpec::default()
     };
     if !args.results.is_file() {
@@ -58,7 +66,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     check_out(&args.results, &args.out)?;
     let table = ResultsTable::read(&args.results)?;
-    for note in maps::draw_map(&table, &spec, &args.out, None)? {
+    // The modes of a [system] run, from its run.json (none: the f_n family, as always).
+    let res =
+        gearsweep::sweep::output::resonance_of_run(args.results.parent().unwrap_or(Path::new(".")));
+    for note in maps::draw_map_with(&table, &spec, &args.out, &res)? {
         eprintln!("note: {note}");
     }
     println!("wrote {}", args.out.display());

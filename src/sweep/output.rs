@@ -8,7 +8,7 @@
 use super::plan::{Direction, Plan};
 use super::spec::MapSpec;
 use crate::error::{Error, Result};
-use crate::export::maps::{ResonanceInfo, HYSTERESIS_PREFIX};
+use crate::export::maps::{Resonance, ResonanceInfo, HYSTERESIS_PREFIX};
 use crate::model::layout::{LaneParams, LaneState, SystemState};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
@@ -162,13 +162,95 @@ pub fn assemble(chunks: &[PathBuf], dest: &Path) -> Result<usize> {
     Ok(rows)
 }
 
-/// The resonance data of a plan for the map drawer (its first pair; the drawer prefers the
-/// per-row `speed_ratio` / `natural_frequency_hz` columns, which every results.csv has).
-pub fn resonance(plan: &Plan) -> ResonanceInfo {
+/// The resonance data of a plan for the map and curve drawers: f_n and z1 of its first pair
+/// (the drawer prefers the per-row `speed_ratio` / `natural_frequency_hz` columns, which every
+/// results.csv has) and, for a `[system]` plan, the modes, when every pair has the same mode
+/// ratios f_i/f_n and mesh energy fractions (within 1e-6); otherwise only the f_n family is
+/// drawn, and a warning says so (when the plan draws maps or curves).
+pub fn resonance(plan: &Plan) -> Resonance {
+    let r = plan_resonance(plan);
+    if let Err(why) = &r.1 {
+        if !plan.file.maps.is_empty() || !plan.file.curves.is_empty() {
+            log::warn!(
+                "resonance lines: only f_n, f_n/2 and f_n/3 are drawn, not the [system] modes: {why}"
+            );
+        }
+    }
+    r.0
+}
+
+/// [`resonance`] without the warning, and why the modes were left out.
+fn plan_resonance(plan: &Plan) -> (Resonance, std::result::Result<(), String>) {
     let c = &plan.combos[0];
-    ResonanceInfo {
+    let info = ResonanceInfo {
         natural_frequency_hz: c.pair.natural_frequency_hz(),
         pinion_teeth: c.pair.geometry.spec.teeth[0],
+    };
+    let pairs: Vec<Vec<(f64, f64)>> = plan
+        .combos
+        .iter()
+        .map(|c| {
+            c.pair.system.as_ref().map_or(vec![], |s| {
+                s.modes
+                    .modes
+                    .iter()
+                    .map(|m| (m.frequency_hz, m.mesh_energy_fraction))
+                    .collect()
+            })
+        })
+        .collect();
+    let (modes, why) = match crate::export::maps::shared_modes(&pairs) {
+        Ok(m) => (m, Ok(())),
+        Err(e) => (vec![], Err(e)),
+    };
+    (
+        Resonance {
+            info: Some(info),
+            modes,
+        },
+        why,
+    )
+}
+
+/// The resonance data a results directory records: the modes its `run.json` lists per pair
+/// (`pairs[].modes`, written for `[system]` plans), for redrawing maps and curves without the
+/// plan. Without run.json, or an SDOF run, or modes not shared by every pair: the f_n family
+/// only (`Resonance::default()`; the lines are placed from the results' columns).
+pub fn resonance_of_run(dir: &Path) -> Resonance {
+    let Ok(bytes) = std::fs::read(dir.join("run.json")) else {
+        return Resonance::default();
+    };
+    let Ok(v) = serde_json::from_slice::<serde_json::Value>(&bytes) else {
+        return Resonance::default();
+    };
+    let pairs: Vec<Vec<(f64, f64)>> = v
+        .get("pairs")
+        .and_then(|p| p.as_array())
+        .map_or(&[][..], |a| a.as_slice())
+        .iter()
+        .map(|p| {
+            p.get("modes")
+                .and_then(|m| m.as_array())
+                .map_or(&[][..], |a| a.as_slice())
+                .iter()
+                .filter_map(|m| {
+                    Some((
+                        m.get("frequency_hz")?.as_f64()?,
+                        m.get("mesh_energy_fraction")?.as_f64()?,
+                    ))
+                })
+                .collect()
+        })
+        .collect();
+    match crate::export::maps::shared_modes(&pairs) {
+        Ok(modes) => Resonance { info: None, modes },
+        Err(why) => {
+            log::warn!(
+                "resonance lines: only f_n, f_n/2 and f_n/3 are drawn, not the [system] modes of {}: {why}",
+                dir.join("run.json").display()
+            );
+            Resonance::default()
+        }
     }
 }
 
@@ -214,12 +296,12 @@ pub fn draw_maps(
     results_csv: &Path,
     maps: &[MapSpec],
     maps_dir: &Path,
-    resonance: &ResonanceInfo,
+    resonance: &Resonance,
 ) -> Result<Vec<PathBuf>> {
     if maps.is_empty() {
         return Ok(vec![]);
     }
-    crate::export::maps::draw_maps_from_csv(results_csv, maps, maps_dir, Some(resonance))
+    crate::export::maps::draw_maps_from_csv_with(results_csv, maps, maps_dir, resonance)
 }
 
 /// Checks that each curve and bifurcation diagram names existing columns.
@@ -262,7 +344,13 @@ pub fn check_views(plan: &Plan, columns: &[String]) -> Result<()> {
 pub fn draw_views(plan: &Plan, dir: &Path) -> Result<Vec<PathBuf>> {
     use crate::export::maps::views;
     let out = dir.join("curves");
-    let mut paths = views::draw_curves(&dir.join("results.csv"), &plan.file.curves, &out)?;
+    let mut paths = if plan.file.curves.is_empty() {
+        vec![]
+    } else {
+        // The warning about modes left out went with the maps' resonance().
+        let res = plan_resonance(plan).0;
+        views::draw_curves_with(&dir.join("results.csv"), &plan.file.curves, &out, &res)?
+    };
     if dir.join(super::poincare::POINCARE_CSV).is_file() {
         paths.extend(views::draw_bifurcations(
             dir,
@@ -271,4 +359,40 @@ pub fn draw_views(plan: &Plan, dir: &Path) -> Result<Vec<PathBuf>> {
         )?);
     }
     Ok(paths)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_json_gives_its_modes_to_redrawn_maps_and_curves() {
+        let dir = tempfile::tempdir().unwrap();
+        // No run.json, or an SDOF one: the f_n family only.
+        assert_eq!(resonance_of_run(dir.path()), Resonance::default());
+        let pair =
+            |modes: &str| format!("{{\"inputs\": [], \"natural_frequency_hz\": 4419.0{modes}}}");
+        let write = |pairs: &[String]| {
+            std::fs::write(
+                dir.path().join("run.json"),
+                format!("{{\"pairs\": [{}]}}", pairs.join(", ")),
+            )
+            .unwrap()
+        };
+        write(&[pair("")]);
+        assert_eq!(resonance_of_run(dir.path()), Resonance::default());
+        let modes = ", \"modes\": [{\"frequency_hz\": 1325.7, \"mesh_energy_fraction\": 0.11}, \
+                     {\"frequency_hz\": 4419.0, \"mesh_energy_fraction\": 0.89}]";
+        write(&[pair(modes), pair(modes)]);
+        let r = resonance_of_run(dir.path());
+        assert!(r.info.is_none());
+        let labels: Vec<&str> = r.modes.iter().map(|m| m.label.as_str()).collect();
+        assert_eq!(
+            labels,
+            ["f₁ 1326 Hz (11 % mesh)", "f_n = f₂ 4419 Hz (89 % mesh)"]
+        );
+        // Pairs that differ: the f_n family only.
+        write(&[pair(modes), pair("")]);
+        assert_eq!(resonance_of_run(dir.path()), Resonance::default());
+    }
 }

@@ -158,6 +158,16 @@ struct PairJson {
     natural_frequency_hz: f64,
     contact_ratio: f64,
     geometric_backlash_um: f64,
+    /// The `[system]`'s elastic modes (resonance lines of redrawn maps and curves); absent for
+    /// the SDOF.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    modes: Vec<ModeJson>,
+}
+
+#[derive(Debug, serde::Serialize)]
+struct ModeJson {
+    frequency_hz: f64,
+    mesh_energy_fraction: f64,
 }
 
 /// Runs (or resumes) `plan` into `opts.out`. `plan_s` is the time spent planning (for run.json).
@@ -891,6 +901,16 @@ fn pair_json(plan: &Plan) -> Vec<PairJson> {
             natural_frequency_hz: c.pair.natural_frequency_hz(),
             contact_ratio: c.pair.geometry.contact_ratio,
             geometric_backlash_um: c.pair.geometry.backlash_m * 1e6,
+            modes: c.pair.system.as_ref().map_or(vec![], |s| {
+                s.modes
+                    .modes
+                    .iter()
+                    .map(|m| ModeJson {
+                        frequency_hz: m.frequency_hz,
+                        mesh_energy_fraction: m.mesh_energy_fraction,
+                    })
+                    .collect()
+            }),
         })
         .collect()
 }

@@ -41,6 +41,16 @@
 //! `mesh_frequency_hz` and `natural_frequency_hz` columns, else from [`ResonanceInfo`]. Where f_n
 //! varies along the other axis (e.g. several pairs), the line is a staircase.
 //!
+//! For a `[system]` plan ([`Resonance`] with its modes), the f_n line is labelled with the
+//! mesh-dominant mode (`f_n = f₃ 8239 Hz (70 % mesh)`), and every other mode whose mesh energy
+//! fraction is at least the map's `mode_energy_threshold` (default 0.10) gets a dashed line
+//! where f_mesh = f_i, at the f_n line's speed × f_i/f_n, labelled `f₂ 3127 Hz (18 % mesh)`;
+//! labels that would overlap are moved up a row (right-hand labels of horizontal lines, down).
+//! The modes are used only when every pair of the plan has the same mode ratios f_i/f_n and
+//! mesh energy fractions (within 1e-6); otherwise only the f_n family is drawn and a warning is
+//! logged. An SDOF plan draws exactly the f_n family as before. Redrawn from a results directory
+//! (`gearsweep map`), the modes come from its run.json when it records them.
+//!
 //! # Stages
 //! `table` reads the CSV column by column; [`grid`] filters the rows, places them in cells,
 //! checks conflicts and computes the cell values; `categories` and [`labels`] name and colour
@@ -59,7 +69,10 @@ pub mod views;
 pub mod views_spec;
 
 pub use labels::{column_info, column_label, ColumnInfo, ColumnKind};
-pub use resonance::{ResonanceInfo, SPEED_COLUMNS};
+pub use resonance::{
+    check_mode_energy_threshold, shared_modes, CurveMark, ModeLine, Resonance, ResonanceInfo,
+    SPEED_COLUMNS,
+};
 pub use spec::{parse_filter, parse_output, ColorRange, MapSpec};
 pub use table::ResultsTable;
 pub use views_spec::{BifurcationSpec, CurveSpec, Reduce, SpeedAxis};
@@ -88,6 +101,16 @@ pub fn draw_maps_from_csv(
     maps: &[MapSpec],
     out_dir: &Path,
     resonance: Option<&ResonanceInfo>,
+) -> Result<Vec<PathBuf>> {
+    draw_maps_from_csv_with(results_csv, maps, out_dir, &Resonance::new(resonance))
+}
+
+/// [`draw_maps_from_csv`] with a plan's [`Resonance`] (its modes too).
+pub fn draw_maps_from_csv_with(
+    results_csv: &Path,
+    maps: &[MapSpec],
+    out_dir: &Path,
+    resonance: &Resonance,
 ) -> Result<Vec<PathBuf>> {
     let table = ResultsTable::read(results_csv)?;
     let mut seen: HashMap<String, usize> = HashMap::new();
@@ -127,6 +150,16 @@ pub fn draw_map(
     spec: &MapSpec,
     out: &Path,
     resonance: Option<&ResonanceInfo>,
+) -> Result<Vec<String>> {
+    draw_map_with(table, spec, out, &Resonance::new(resonance))
+}
+
+/// [`draw_map`] with a plan's [`Resonance`] (its modes too).
+pub fn draw_map_with(
+    table: &ResultsTable,
+    spec: &MapSpec,
+    out: &Path,
+    resonance: &Resonance,
 ) -> Result<Vec<String>> {
     let ext = output_kind(out)?;
     let map = MapData::build(table, spec, resonance)?;
@@ -185,12 +218,15 @@ struct MapData {
     title: String,
     subtitle: String,
     lines: Vec<ResLine>,
+    /// With a plan's modes: the legend's line for them (`+ modes ≥ 10 % mesh energy`), and
+    /// overlapping line labels are moved apart. `None`: the SDOF's drawing, unchanged.
+    modes_legend: Option<String>,
     /// For the user: which swept value a near filter value took.
     notes: Vec<String>,
 }
 
 impl MapData {
-    fn build(t: &ResultsTable, spec: &MapSpec, resonance: Option<&ResonanceInfo>) -> Result<Self> {
+    fn build(t: &ResultsTable, spec: &MapSpec, resonance: &Resonance) -> Result<Self> {
         let metric = Metric::parse(&spec.metric);
         let cols = Columns::resolve(t, spec, &metric)?;
         let (selected, notes) = grid::select_rows(t, spec, &metric, &cols)?;
@@ -222,7 +258,10 @@ impl MapData {
         let color = color_scale(spec, &cells, categorical)?;
         let x = Axis::new(&spec.x, grid.xs.clone());
         let y = Axis::new(&spec.y, grid.ys.clone());
-        let lines = resonance::resonance_lines(t, &grid, &x, &y, resonance);
+        let threshold = spec.mode_energy_threshold();
+        let lines = resonance::resonance_lines(t, &grid, &x, &y, resonance, threshold);
+        let modes_legend = (!resonance.modes.is_empty())
+            .then(|| format!("+ modes ≥ {} % mesh energy", fmt_tick(100.0 * threshold)));
         let metric_label = metric_label(&metric, categorical);
         let mut title = format!(
             "{metric_label} over {} × {}",
@@ -249,6 +288,7 @@ impl MapData {
             title,
             subtitle,
             lines,
+            modes_legend,
             notes,
         })
     }
@@ -430,7 +470,7 @@ mod tests {
         let m = MapData::build(
             &table(&s),
             &MapSpec::new("mesh_frequency_hz", "load_n_per_mm", "dte_rms_um"),
-            None,
+            &Resonance::default(),
         )
         .unwrap();
         let f_n = m.lines.iter().find(|l| l.label == "f_n").unwrap();
@@ -463,7 +503,7 @@ mod tests {
         let m = MapData::build(
             &table(&s),
             &MapSpec::new("backlash_um", "pinion_speed_rad_s", "dte_rms_um"),
-            Some(&info),
+            &Resonance::new(Some(&info)),
         )
         .unwrap();
         let w = 2.0 * std::f64::consts::PI * 1000.0 / 20.0;
@@ -479,12 +519,163 @@ mod tests {
         }
     }
 
+    /// Speed ratio 0.1..1.2 × backlash 10, 20, with the pinion speed at Ω = 1 at 100 rad/s.
+    fn speed_table() -> ResultsTable {
+        let mut s = String::from("speed_ratio,pinion_speed_rad_s,backlash_um,dte_pp_um\n");
+        for b in [10.0, 20.0] {
+            for k in 1..=12 {
+                let o = f64::from(k) / 10.0;
+                s.push_str(&format!("{o},{},{b},1\n", 100.0 * o));
+            }
+        }
+        table(&s)
+    }
+
+    /// Modes at 0.3 (25 %), 0.6 (5 %) and 1 (70 %) of f_n = 1000 Hz.
+    fn three_modes() -> Resonance {
+        Resonance {
+            info: None,
+            modes: shared_modes(&[vec![(300.0, 0.25), (600.0, 0.05), (1000.0, 0.7)]]).unwrap(),
+        }
+    }
+
+    /// (label, speed) of a map's vertical lines.
+    fn vertical(m: &MapData) -> Vec<(String, f64)> {
+        assert!(m.lines.iter().all(|l| l.on_x));
+        m.lines
+            .iter()
+            .map(|l| {
+                assert!(
+                    l.segments.len() == 1
+                        && l.segments[0].iter().all(|p| p.0 == l.segments[0][0].0)
+                );
+                (l.label.clone(), l.segments[0][0].0)
+            })
+            .collect()
+    }
+
+    fn assert_lines(got: &[(String, f64)], want: &[(&str, f64)]) {
+        assert_eq!(got.len(), want.len(), "{got:?}");
+        for ((gl, gx), (wl, wx)) in got.iter().zip(want) {
+            assert_eq!(gl, wl);
+            assert!(
+                (gx - wx).abs() < 1e-9 * wx.abs().max(1.0),
+                "{gl}: {gx} vs {wx}"
+            );
+        }
+    }
+
+    #[test]
+    fn an_sdof_map_gets_exactly_the_f_n_family() {
+        let t = speed_table();
+        let info = ResonanceInfo {
+            natural_frequency_hz: 1000.0,
+            pinion_teeth: 20,
+        };
+        for res in [Resonance::default(), Resonance::new(Some(&info))] {
+            for x in ["speed_ratio", "pinion_speed_rad_s"] {
+                let m =
+                    MapData::build(&t, &MapSpec::new(x, "backlash_um", "dte_pp_um"), &res).unwrap();
+                let at = if x == "speed_ratio" { 1.0 } else { 100.0 };
+                assert_lines(
+                    &vertical(&m),
+                    &[("f_n", at), ("f_n/2", at / 2.0), ("f_n/3", at / 3.0)],
+                );
+                assert!(m.modes_legend.is_none(), "the SDOF legend stays as it was");
+            }
+        }
+    }
+
+    #[test]
+    fn mesh_modes_above_the_threshold_get_labelled_lines() {
+        let t = speed_table();
+        let res = three_modes();
+        let f_n = "f_n = f₃ 1000 Hz (70 % mesh)";
+        let f1 = "f₁ 300 Hz (25 % mesh)";
+        let f2 = "f₂ 600 Hz (5 % mesh)";
+        let spec = MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um");
+        let m = MapData::build(&t, &spec, &res).unwrap();
+        assert_lines(
+            &vertical(&m),
+            &[(f_n, 1.0), ("f_n/2", 0.5), ("f_n/3", 1.0 / 3.0), (f1, 0.3)],
+        );
+        assert_eq!(
+            m.modes_legend.as_deref(),
+            Some("+ modes ≥ 10 % mesh energy")
+        );
+        // On rad/s: at the f_n line's speed (100 rad/s from speed / Ω) × f_i/f_n.
+        let spec = MapSpec::new("pinion_speed_rad_s", "backlash_um", "dte_pp_um");
+        let m = MapData::build(&t, &spec, &res).unwrap();
+        assert_lines(
+            &vertical(&m),
+            &[
+                (f_n, 100.0),
+                ("f_n/2", 50.0),
+                ("f_n/3", 100.0 / 3.0),
+                (f1, 30.0),
+            ],
+        );
+        // A threshold of 1 % takes the 5 % mode in too.
+        let spec = MapSpec {
+            mode_energy_threshold: Some(0.01),
+            ..MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um")
+        };
+        let m = MapData::build(&t, &spec, &res).unwrap();
+        assert_lines(
+            &vertical(&m),
+            &[
+                (f_n, 1.0),
+                ("f_n/2", 0.5),
+                ("f_n/3", 1.0 / 3.0),
+                (f1, 0.3),
+                (f2, 0.6),
+            ],
+        );
+        assert_eq!(m.modes_legend.as_deref(), Some("+ modes ≥ 1 % mesh energy"));
+        // From f_n and z1 alone (no speed_ratio column): ω at Ω = 1 is 2π f_n / z1.
+        let mut s = String::from("pinion_speed_rad_s,backlash_um,dte_pp_um\n");
+        for w in [50.0, 100.0, 150.0, 200.0, 250.0, 300.0, 350.0] {
+            s.push_str(&format!("{w},10,1\n"));
+        }
+        let res = Resonance {
+            info: Some(ResonanceInfo {
+                natural_frequency_hz: 1000.0,
+                pinion_teeth: 20,
+            }),
+            ..three_modes()
+        };
+        let spec = MapSpec {
+            mode_energy_threshold: Some(0.01),
+            ..MapSpec::new("pinion_speed_rad_s", "backlash_um", "dte_pp_um")
+        };
+        let m = MapData::build(&table(&s), &spec, &res).unwrap();
+        let w = 2.0 * std::f64::consts::PI * 1000.0 / 20.0;
+        assert_lines(
+            &vertical(&m),
+            &[
+                (f_n, w),
+                ("f_n/2", w / 2.0),
+                ("f_n/3", w / 3.0),
+                (f1, 0.3 * w),
+                (f2, 0.6 * w),
+            ],
+        );
+        // The labels are drawn (and moved apart where they meet): SVG text.
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("m.svg");
+        draw_map_with(&speed_table(), &spec, &out, &three_modes()).unwrap();
+        let svg = std::fs::read_to_string(&out).unwrap();
+        for text in [f_n, f1, f2, "f_n/2", "+ modes ≥ 1 % mesh energy"] {
+            assert!(svg.contains(text), "SVG lacks {text:?}");
+        }
+    }
+
     #[test]
     fn numeric_converged_and_single_value_axes() {
         let m = MapData::build(
             &table("speed_ratio,backlash_um,dte_pp_um,converged\n0.5,10,1,1\n1.0,10,,0\n"),
             &MapSpec::new("speed_ratio", "backlash_um", "dte_pp_um"),
-            None,
+            &Resonance::default(),
         )
         .unwrap();
         assert_eq!(m.cells, vec![Cell::Num(1.0), Cell::Diverged]);

@@ -33,21 +33,46 @@ where
     let (head, body) = root.split_vertically(HEAD_H);
     draw_header(&head, m, w)?;
     let (plot, side) = body.split_horizontally(w - SIDE_W);
-    let mut chart = ChartBuilder::on(&plot)
-        .margin_top(TOP)
-        .margin_bottom(BOTTOM)
-        .margin_left(10)
-        .margin_right(if m.lines.iter().any(|l| !l.on_x) {
-            60
-        } else {
-            20
-        })
-        .x_label_area_size(X_AREA)
-        .y_label_area_size(80)
-        .build_cartesian_2d(m.x.coord(), m.y.coord())?;
+    let margin_right = if m.lines.iter().any(|l| !l.on_x) {
+        60
+    } else {
+        20
+    };
+    let build = |top: u32, right: u32| {
+        ChartBuilder::on(&plot)
+            .margin_top(top)
+            .margin_bottom(BOTTOM)
+            .margin_left(10)
+            .margin_right(right)
+            .x_label_area_size(X_AREA)
+            .y_label_area_size(80)
+            .build_cartesian_2d(m.x.coord(), m.y.coord())
+    };
+    let (top, right) = if m.modes_legend.is_some() {
+        // With modes: labels moved apart, and the margins they then need (the top margin does
+        // not move x, so the rows found here hold for the chart built with it).
+        let right = label_right_margin(&plot, m)?;
+        let shifts = label_shifts(&build(TOP, right)?, &plot, m)?;
+        let up = m
+            .lines
+            .iter()
+            .zip(&shifts)
+            .filter(|(l, _)| l.on_x)
+            .map(|(_, s)| -s.1)
+            .max()
+            .unwrap_or(0);
+        (TOP + up.max(0) as u32, right)
+    } else {
+        (TOP, margin_right)
+    };
+    let mut chart = build(top, right)?;
+    let places = match m.modes_legend {
+        Some(_) => Some(label_shifts(&chart, &plot, m)?),
+        None => None,
+    };
     draw_cells(&mut chart, m)?;
     draw_axes(&mut chart, m)?;
-    draw_resonance_lines(&mut chart, &plot, m)?;
+    draw_resonance_lines(&mut chart, &plot, m, places.as_deref())?;
     draw_side_panel(&side, m)?;
     root.present()?;
     Ok(())
@@ -137,17 +162,104 @@ where
     Ok(())
 }
 
+/// Height of a row of line labels.
+const LABEL_ROW_H: i32 = 19;
+
+/// A label's offset from its place at the line's end: (dx, dy) in pixels.
+type LabelShift = (i32, i32);
+
+/// The right margin that fits the labels of horizontal lines (at least the usual 60 px; 20 px
+/// without them).
+fn label_right_margin<DB: DrawingBackend>(
+    plot: &DrawingArea<DB, Shift>,
+    m: &MapData,
+) -> Result<u32, DrawErr<DB>>
+where
+    DB::ErrorType: 'static,
+{
+    let mut right = 20;
+    for l in m.lines.iter().filter(|l| !l.on_x) {
+        let (w, _) = plot.estimate_text_size(&l.label, &label_font())?;
+        right = right.max(60).max(w + 16);
+    }
+    Ok(right)
+}
+
+/// Where the line labels go when they are moved apart (maps with modes), as shifts from their
+/// usual place: labels above vertical lines take rows upwards
+/// ([`super::resonance::label_rows`]); labels right of horizontal lines are pushed down until
+/// they clear the one above.
+fn label_shifts<DB: DrawingBackend>(
+    chart: &MapChart<'_, DB>,
+    plot: &DrawingArea<DB, Shift>,
+    m: &MapData,
+) -> Result<Vec<LabelShift>, DrawErr<DB>>
+where
+    DB::ErrorType: 'static,
+{
+    let font = label_font();
+    let mut spans = Vec::new();
+    let mut vertical = Vec::new();
+    for (i, l) in m.lines.iter().enumerate().filter(|(_, l)| l.on_x) {
+        let (w, _) = plot.estimate_text_size(&l.label, &font)?;
+        let (px, _) = chart.backend_coord(&label_anchor(l));
+        let left = px - w as i32 / 2;
+        spans.push((left, left + w as i32));
+        vertical.push(i);
+    }
+    let mut shifts = vec![(0, 0); m.lines.len()];
+    for (i, r) in vertical
+        .into_iter()
+        .zip(super::resonance::label_rows(&spans, 8))
+    {
+        shifts[i] = (0, -LABEL_ROW_H * r as i32);
+    }
+    let mut horizontal: Vec<(usize, i32)> = m
+        .lines
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| !l.on_x)
+        .map(|(i, l)| (i, chart.backend_coord(&label_anchor(l)).1))
+        .collect();
+    horizontal.sort_by_key(|h| h.1);
+    let mut last = i32::MIN;
+    for (i, y) in horizontal {
+        let at = y.max(last.saturating_add(LABEL_ROW_H));
+        shifts[i] = (0, at - y);
+        last = at;
+    }
+    Ok(shifts)
+}
+
+type DrawErr<DB> = plotters::drawing::DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>;
+
+/// The font of the line labels.
+fn label_font() -> TextStyle<'static> {
+    (FONT_FAMILY, 16).into_font().color(&BLACK)
+}
+
+/// Where a line's label is anchored: its top (vertical lines) or right end (horizontal ones).
+fn label_anchor(l: &super::resonance::ResLine) -> (f64, f64) {
+    let points = l.segments.iter().flatten().copied();
+    if l.on_x {
+        points.max_by(|a, b| a.1.total_cmp(&b.1)).expect("segment")
+    } else {
+        points.max_by(|a, b| a.0.total_cmp(&b.0)).expect("segment")
+    }
+}
+
 /// Resonance lines: a black dash under a white dash reads on every colour; the label at the
-/// line's top (vertical lines) or right end (horizontal lines).
+/// line's top (vertical lines) or right end (horizontal lines), shifted by `places` where given.
 fn draw_resonance_lines<DB: DrawingBackend>(
     chart: &mut MapChart<'_, DB>,
     plot: &DrawingArea<DB, Shift>,
     m: &MapData,
+    places: Option<&[LabelShift]>,
 ) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
-    for l in &m.lines {
+    for (i, l) in m.lines.iter().enumerate() {
         for seg in &l.segments {
             for (color, width) in [(BLACK, 4), (WHITE, 2)] {
                 chart.draw_series(DashedLineSeries::new(
@@ -158,22 +270,19 @@ where
                 ))?;
             }
         }
-        let points = l.segments.iter().flatten().copied();
+        let (px, py) = chart.backend_coord(&label_anchor(l));
         let (pt, pos) = if l.on_x {
-            let p = points.max_by(|a, b| a.1.total_cmp(&b.1)).expect("segment");
-            let (px, py) = chart.backend_coord(&p);
             ((px, py - 4), Pos::new(HPos::Center, VPos::Bottom))
         } else {
-            let p = points.max_by(|a, b| a.0.total_cmp(&b.0)).expect("segment");
-            let (px, py) = chart.backend_coord(&p);
             ((px + 6, py), Pos::new(HPos::Left, VPos::Center))
         };
+        let (dx, dy) = places.map_or((0, 0), |p| p[i]);
         // backend_coord is in root pixels; `plot` is at the root's left edge below the header.
         let (ox, oy) = plot.get_base_pixel();
         plot.draw(&Text::new(
             l.label.clone(),
-            (pt.0 - ox, pt.1 - oy),
-            (FONT_FAMILY, 16).into_font().color(&BLACK).pos(pos),
+            (pt.0 - ox + dx, pt.1 - oy + dy),
+            label_font().pos(pos),
         ))?;
     }
     Ok(())
@@ -192,7 +301,12 @@ where
         greys.push((figure::DIVERGED, "diverged (not converged)"));
     }
     let (_, side_h) = side.dim_in_pixel();
-    let lower_h = 28 * greys.len() as u32 + if m.lines.is_empty() { 0 } else { 50 } + 10;
+    let legend_h = match (m.lines.is_empty(), m.modes_legend.is_some()) {
+        (true, _) => 0,
+        (false, false) => 50,
+        (false, true) => 70,
+    };
+    let lower_h = 28 * greys.len() as u32 + legend_h + 10;
     let (upper, lower) = side.split_vertically(side_h.saturating_sub(lower_h.max(BOTTOM + X_AREA)));
     if m.categories.is_empty() {
         draw_color_bar(&upper, m)?;
@@ -205,7 +319,7 @@ where
         yy += 28;
     }
     if !m.lines.is_empty() {
-        draw_line_legend(&lower, yy)?;
+        draw_line_legend(&lower, yy, m.modes_legend.as_deref())?;
     }
     Ok(())
 }
@@ -267,8 +381,12 @@ where
     Ok(())
 }
 
-/// "resonance lines: f_mesh = f_n, f_n/2, f_n/3" with a sample of the dash.
-fn draw_line_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, yy: i32) -> DrawResult
+/// "resonance lines: f_mesh = f_n, f_n/2, f_n/3" with a sample of the dash (and the modes' line).
+fn draw_line_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    yy: i32,
+    modes: Option<&str>,
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -285,8 +403,11 @@ where
     area.draw(&Text::new(
         "f_mesh = f_n, f_n/2, f_n/3",
         (52, yy + 20),
-        font,
+        font.clone(),
     ))?;
+    if let Some(text) = modes {
+        area.draw(&Text::new(text.to_string(), (52, yy + 40), font))?;
+    }
     Ok(())
 }
 

@@ -10,9 +10,12 @@
 //! name = "pp_up"                               # file stem (default x_y_metric_COL-VALUE...)
 //! color_min = 0.0                              # fix the colour scale (numeric metrics),
 //! color_max = 30.0                             # in the metric's unit; either end alone too
+//! mode_energy_threshold = 0.10                 # [system] modes with ≥ 10 % mesh energy get
+//!                                              # resonance lines (0..1, default 0.10)
 //! ```
 
 use crate::error::{Error, Result};
+use crate::model::system::DEFAULT_MESH_ENERGY_THRESHOLD;
 use serde::Deserialize;
 
 /// A fixed colour scale for a numeric map, in the metric's unit. An end left `None` follows the
@@ -80,6 +83,9 @@ pub struct MapSpec {
     pub color_range: ColorRange,
     /// How the rows of one cell are combined (default: a cell must hold one row).
     pub reduce: Option<super::views_spec::Reduce>,
+    /// Mesh energy fraction (0..=1) from which a `[system]` mode other than the mesh-dominant
+    /// one gets a resonance line (default [`DEFAULT_MESH_ENERGY_THRESHOLD`]).
+    pub mode_energy_threshold: Option<f64>,
 }
 
 impl MapSpec {
@@ -103,6 +109,12 @@ impl MapSpec {
     pub fn color_range(mut self, min: f64, max: f64) -> Self {
         self.color_range = ColorRange::fixed(min, max);
         self
+    }
+
+    /// The mode-energy threshold in effect: the spec's, else the default 0.10.
+    pub fn mode_energy_threshold(&self) -> f64 {
+        self.mode_energy_threshold
+            .unwrap_or(DEFAULT_MESH_ENERGY_THRESHOLD)
     }
 
     /// The file stem: `name` if set, else `x_y_metric` (`:` of `hysteresis:` becomes `_`), followed
@@ -178,6 +190,7 @@ struct MapToml {
     color_min: Option<Number>,
     color_max: Option<Number>,
     reduce: Option<Column>,
+    mode_energy_threshold: Option<Number>,
 }
 
 /// Each form type's own rule, so that errors say what the key takes.
@@ -222,7 +235,8 @@ form_type!(
 );
 
 /// The keys of `[[output.map]]`, for messages.
-const MAP_KEYS: &str = "x, y, metric, where, name, color_min, color_max, reduce";
+const MAP_KEYS: &str =
+    "x, y, metric, where, name, color_min, color_max, reduce, mode_energy_threshold";
 
 /// Parses the `[output]` table of a sweep file (absent: no maps) into the maps it asks for.
 /// Errors name the key: `output.map[1].colour`, `output.map[0].where.load_n_per_mm`.
@@ -282,6 +296,12 @@ fn map_from_toml(field: &str, value: toml::Value) -> Result<MapSpec> {
         reduce: m
             .reduce
             .map(|r| super::views_spec::Reduce::parse(&format!("{field}.reduce"), &r.0))
+            .transpose()?,
+        mode_energy_threshold: m
+            .mode_energy_threshold
+            .map(|n| {
+                super::check_mode_energy_threshold(&format!("{field}.mode_energy_threshold"), n.0)
+            })
             .transpose()?,
     };
     spec.color_range.check(field)?;
@@ -377,6 +397,7 @@ mod tests {
                 "color_min" => "color_min = 0\n".to_string(),
                 "color_max" => "color_max = 1\n".to_string(),
                 "reduce" => "reduce = \"max\"\n".to_string(),
+                "mode_energy_threshold" => "mode_energy_threshold = 0.2\n".to_string(),
                 k => format!("{k} = \"c\"\n"),
             })
             .collect();
@@ -421,5 +442,36 @@ mod tests {
         assert!(e.contains("output.plot"), "{e}");
         let e = parse("[output]\nmap = 1\n").unwrap_err().to_string();
         assert!(e.contains("[[output.map]]"), "{e}");
+    }
+
+    #[test]
+    fn mode_energy_threshold_is_a_fraction() {
+        let head = "[[output.map]]\nx = \"a\"\ny = \"b\"\nmetric = \"c\"\n";
+        let m = parse(&format!("{head}mode_energy_threshold = 0.05\n")).unwrap();
+        assert_eq!(m[0].mode_energy_threshold, Some(0.05));
+        assert_eq!(m[0].mode_energy_threshold(), 0.05);
+        let m = parse(&format!("{head}mode_energy_threshold = 1\n")).unwrap();
+        assert_eq!(m[0].mode_energy_threshold(), 1.0);
+        let m = parse(head).unwrap();
+        assert_eq!(
+            (m[0].mode_energy_threshold, m[0].mode_energy_threshold()),
+            (None, 0.10)
+        );
+        for (v, want) in [
+            ("1.5", "from 0 to 1"),
+            ("-0.1", "from 0 to 1"),
+            ("\"high\"", "must be a number"),
+        ] {
+            let e = parse(&format!("{head}mode_energy_threshold = {v}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("output.map[0].mode_energy_threshold") && e.contains(want),
+                "{v}: {e}"
+            );
+            if want != "must be a number" {
+                assert!(e.contains(v), "the value: {e}");
+            }
+        }
     }
 }

@@ -10,12 +10,21 @@
 //! (`converged = false`) are left out. The CSV has one row per point: (series), (direction), x,
 //! the metric, (kv_iso6336).
 //!
+//! When x is a speed axis (`speed_ratio`, `pinion_speed_rad_s`, `pinion_speed_rpm`,
+//! `mesh_frequency_hz`, whichever `speed_axis` shows), grey dashed vertical lines mark f_mesh =
+//! f_n, f_n/2 and f_n/3 and, for a `[system]` plan ([`Resonance`] with its modes), f_mesh = f_i
+//! for every other mode with at least `mode_energy_threshold` (default 0.10) of its strain
+//! energy in the mesh; each is labelled at the top of the plot (labels that would overlap take
+//! another row). Off `speed_ratio` the lines sit where the rows' speed / Ω is (the same on every
+//! row, else no lines and a note: f_n varies over the curve). The CSV is not affected.
+//!
 //! A bifurcation diagram ([`BifurcationSpec`]) scatters every Poincaré sample of poincare.csv
 //! against its point's `x` (from results.csv, filtered there), the up and down branches in two
 //! colours. The legend is drawn in a panel right of the plot, so it never covers the data.
 
 use super::grid::{self, Columns, Metric};
 use super::labels::{column_label, short_label};
+use super::resonance::{self, CurveMark, Resonance};
 use super::table::{fmt_num, ResultsTable};
 use super::views_spec::{x_column, BifurcationSpec, CurveSpec, Reduce};
 use super::MapSpec;
@@ -58,6 +67,10 @@ pub struct ViewData {
     pub log_y: bool,
     /// CSV header and rows.
     pub csv: (Vec<String>, Vec<Vec<String>>),
+    /// Resonance lines (curves over a speed axis), in the drawn x range.
+    pub marks: Vec<CurveMark>,
+    /// With a plan's modes: the legend's words for them (`+ modes ≥ 10 % mesh energy`).
+    pub modes_legend: Option<String>,
     /// Notes (filter values taken).
     pub notes: Vec<String>,
 }
@@ -145,8 +158,14 @@ pub(super) fn varying_in_groups<'a>(
 }
 
 impl ViewData {
-    /// The curve `spec` asks for, from `t` (results.csv).
+    /// The curve `spec` asks for, from `t` (results.csv), with the f_n family of resonance lines
+    /// (no modes).
     pub fn curve(t: &ResultsTable, spec: &CurveSpec) -> Result<Self> {
+        Self::curve_with(t, spec, &Resonance::default())
+    }
+
+    /// [`ViewData::curve`] with a plan's [`Resonance`] (its modes' lines too).
+    pub fn curve_with(t: &ResultsTable, spec: &CurveSpec, res: &Resonance) -> Result<Self> {
         let xname = x_column(&spec.x, spec.speed_axis);
         let x = numeric(t, "curve.x", &xname)?;
         let m = numeric(t, "curve.metric", &spec.metric)?;
@@ -347,6 +366,21 @@ impl ViewData {
         } else {
             column_label(&spec.metric)
         };
+        let mut notes = notes;
+        let threshold = spec.mode_energy_threshold();
+        let range = x_range(&lines, spec.log_y);
+        let marks = resonance::curve_marks(t, &rows, &xname, res, threshold, range).unwrap_or_else(
+            |note| {
+                notes.push(note);
+                vec![]
+            },
+        );
+        let modes_legend = (!res.modes.is_empty() && !marks.is_empty()).then(|| {
+            format!(
+                "+ modes ≥ {} % mesh energy",
+                super::axis::fmt_tick(100.0 * threshold)
+            )
+        });
         Ok(ViewData {
             title,
             x_label: column_label(&xname),
@@ -355,6 +389,8 @@ impl ViewData {
             scatter: false,
             log_y: spec.log_y,
             csv: (header, csv),
+            marks,
+            modes_legend,
             notes,
         })
     }
@@ -441,6 +477,8 @@ impl ViewData {
             scatter: true,
             log_y: false,
             csv: (header, csv),
+            marks: vec![],
+            modes_legend: None,
             notes,
         })
     }
@@ -455,6 +493,24 @@ impl ViewData {
             _ => figure::save(out, figure::plot_format("--out", out)?, self),
         }
     }
+}
+
+/// The x range the figure draws for `lines` (their finite points, padded by 2 %).
+fn x_range(lines: &[Line], log_y: bool) -> (f64, f64) {
+    let (mut x0, mut x1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for l in lines {
+        for &(x, y) in &l.points {
+            if x.is_finite() && y.is_finite() && (!log_y || y > 0.0) {
+                x0 = x0.min(x);
+                x1 = x1.max(x);
+            }
+        }
+    }
+    if !x0.is_finite() {
+        return (0.0, 1.0);
+    }
+    let px = 0.02 * (x1 - x0).max(1e-12);
+    (x0 - px, x1 + px)
 }
 
 /// A sort key for finite f64 in numeric order.
@@ -514,12 +570,36 @@ impl Figure for ViewData {
         }
         let px = 0.02 * (x1 - x0).max(1e-12);
         let py = 0.05 * (y1 - y0).max(1e-9 * y1.abs().max(1e-9));
-        let mut chart = ChartBuilder::on(&plot)
-            .caption(&self.title, (FONT_FAMILY, 18))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(75)
-            .build_cartesian_2d(x0 - px..x1 + px, y0 - py..y1 + py)?;
+        let build = |top: Option<u32>| {
+            let mut b = ChartBuilder::on(&plot);
+            b.margin(15).x_label_area_size(45).y_label_area_size(75);
+            match top {
+                None => b.caption(&self.title, (FONT_FAMILY, 18)),
+                // The title drawn apart, and room for the resonance lines' labels below it.
+                Some(t) => b.margin_top(15 + TITLE_H + t),
+            };
+            b.build_cartesian_2d(x0 - px..x1 + px, y0 - py..y1 + py)
+        };
+        // The labels' rows depend on x only, which the room above the plot does not move.
+        let labels = mark_labels(&build(Some(0))?, &plot, &self.marks)?;
+        let top = labels
+            .iter()
+            .map(|l| (l.row + 1) as u32 * (l.h + 4) as u32 + 4)
+            .max();
+        let mut chart = build(top)?;
+        if top.is_some() {
+            let (pw, _) = plot.dim_in_pixel();
+            plot.draw(&Text::new(
+                self.title.clone(),
+                (pw as i32 / 2, 15),
+                (FONT_FAMILY, 18).into_font().color(&BLACK).pos(
+                    plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Center,
+                        plotters::style::text_anchor::VPos::Top,
+                    ),
+                ),
+            ))?;
+        }
         let log_y = self.log_y;
         let yfmt = move |v: &f64| {
             if log_y {
@@ -536,6 +616,7 @@ impl Figure for ViewData {
             .label_style((FONT_FAMILY, 14))
             .axis_desc_style((FONT_FAMILY, 16))
             .draw()?;
+        draw_marks(&mut chart, &self.marks, y0 - py, y1 + py)?;
         let mut order: Vec<&Line> = self.lines.iter().collect();
         if self.scatter {
             order.sort_by_key(|l| l.direction == "down"); // up first, down rings on top
@@ -598,16 +679,139 @@ impl Figure for ViewData {
             }
             legend.draw(&Text::new(l.label.clone(), (42, y - 8), font.clone()))?;
         }
+        if !self.marks.is_empty() {
+            let y = 60 + 24 * order.len() as i32;
+            for k in 0..3 {
+                legend.draw(&PathElement::new(
+                    [(5 + 10 * k, y), (11 + 10 * k, y)],
+                    MARK_COLOUR.stroke_width(2),
+                ))?;
+            }
+            legend.draw(&Text::new(
+                "resonance: f_mesh = f_n, f_n/2, f_n/3",
+                (42, y - 8),
+                font.clone(),
+            ))?;
+            if let Some(m) = &self.modes_legend {
+                legend.draw(&Text::new(m.clone(), (42, y + 10), font.clone()))?;
+            }
+        }
+        draw_mark_labels(&chart, &plot, &self.marks, &labels)?;
         root.present()?;
         Ok(())
     }
 }
 
-/// Draws `curves` from `results_csv` into `out_dir` as `<stem>.png`, `.svg`, `.csv`.
+/// Height of a curve's title when it is drawn apart from the chart (with resonance labels).
+const TITLE_H: u32 = 26;
+
+/// Colour of the resonance lines of a curve.
+const MARK_COLOUR: RGBColor = RGBColor(90, 90, 90);
+
+type CurveChart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The resonance lines of a curve: grey dashes over the whole y range `y0..y1` (shorter ones
+/// for the modes other than f_n's).
+fn draw_marks<DB: DrawingBackend>(
+    chart: &mut CurveChart<'_, DB>,
+    marks: &[CurveMark],
+    y0: f64,
+    y1: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    for m in marks {
+        chart.draw_series(DashedLineSeries::new(
+            [(m.x, y0), (m.x, y1)],
+            if m.mode { 4 } else { 8 },
+            if m.mode { 4 } else { 5 },
+            MARK_COLOUR.stroke_width(2),
+        ))?;
+    }
+    Ok(())
+}
+
+/// Where a resonance line's label goes: its left edge in `plot` pixels, its height, its row.
+struct MarkLabel {
+    left: i32,
+    h: i32,
+    row: usize,
+}
+
+/// The font of the resonance lines' labels.
+fn mark_font() -> TextStyle<'static> {
+    (FONT_FAMILY, 13).into_font().color(&BLACK)
+}
+
+/// The labels of the resonance lines, centred on their line; a label that would overlap
+/// another takes the next row up ([`resonance::label_rows`]).
+fn mark_labels<DB: DrawingBackend>(
+    chart: &CurveChart<'_, DB>,
+    plot: &DrawingArea<DB, Shift>,
+    marks: &[CurveMark],
+) -> Result<Vec<MarkLabel>, plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>>
+where
+    DB::ErrorType: 'static,
+{
+    let (ox, _) = plot.get_base_pixel();
+    let mut spans = Vec::with_capacity(marks.len());
+    let mut hs = Vec::with_capacity(marks.len());
+    for m in marks {
+        let (w, h) = plot.estimate_text_size(&m.label, &mark_font())?;
+        let (px, _) = chart.backend_coord(&(m.x, 0.0));
+        let left = px - ox - w as i32 / 2;
+        spans.push((left, left + w as i32));
+        hs.push(h as i32);
+    }
+    let rows = resonance::label_rows(&spans, 6);
+    Ok(spans
+        .iter()
+        .zip(hs)
+        .zip(rows)
+        .map(|((s, h), row)| MarkLabel { left: s.0, h, row })
+        .collect())
+}
+
+/// Draws the labels above the plot, row 0 nearest it.
+fn draw_mark_labels<DB: DrawingBackend>(
+    chart: &CurveChart<'_, DB>,
+    plot: &DrawingArea<DB, Shift>,
+    marks: &[CurveMark],
+    labels: &[MarkLabel],
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let (_, oy) = plot.get_base_pixel();
+    let top = chart.plotting_area().get_pixel_range().1.start - oy;
+    for (m, l) in marks.iter().zip(labels) {
+        let y = top - 3 - (l.h + 4) * (l.row as i32 + 1);
+        plot.draw(&Text::new(m.label.clone(), (l.left, y), mark_font()))?;
+    }
+    Ok(())
+}
+
+/// Draws `curves` from `results_csv` into `out_dir` as `<stem>.png`, `.svg`, `.csv`, with the
+/// f_n family of resonance lines.
 pub fn draw_curves(
     results_csv: &Path,
     curves: &[CurveSpec],
     out_dir: &Path,
+) -> Result<Vec<PathBuf>> {
+    draw_curves_with(results_csv, curves, out_dir, &Resonance::default())
+}
+
+/// [`draw_curves`] with a plan's [`Resonance`] (its modes' lines too).
+pub fn draw_curves_with(
+    results_csv: &Path,
+    curves: &[CurveSpec],
+    out_dir: &Path,
+    res: &Resonance,
 ) -> Result<Vec<PathBuf>> {
     if curves.is_empty() {
         return Ok(vec![]);
@@ -615,7 +819,7 @@ pub fn draw_curves(
     let t = ResultsTable::read(results_csv)?;
     let data = curves
         .iter()
-        .map(|c| Ok((c.file_stem(), ViewData::curve(&t, c)?)))
+        .map(|c| Ok((c.file_stem(), ViewData::curve_with(&t, c, res)?)))
         .collect::<Result<Vec<_>>>()?;
     write_all(&data, out_dir)
 }
@@ -652,4 +856,133 @@ fn write_all(data: &[(String, ViewData)], out_dir: &Path) -> Result<Vec<PathBuf>
         }
     }
     Ok(paths)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::export::maps::{shared_modes, ResonanceInfo, SpeedAxis};
+
+    /// Speed ratio 0.2..1.4 with the pinion at 60 rpm per unit Ω (f_n given per row too).
+    fn table(f_n_varies: bool) -> ResultsTable {
+        let mut s =
+            String::from("speed_ratio,pinion_speed_rpm,natural_frequency_hz,dte_pp_um,converged\n");
+        for k in 2..=14 {
+            let o = f64::from(k) / 10.0;
+            let at = if f_n_varies && k > 8 { 120.0 } else { 60.0 };
+            s.push_str(&format!("{o},{},1000,{},true\n", at * o, 1.0 + o));
+        }
+        ResultsTable::from_reader(s.as_bytes(), Path::new("t.csv")).unwrap()
+    }
+
+    fn marks(d: &ViewData) -> Vec<(String, f64)> {
+        d.marks.iter().map(|m| (m.label.clone(), m.x)).collect()
+    }
+
+    fn assert_marks(got: &[(String, f64)], want: &[(&str, f64)]) {
+        assert_eq!(got.len(), want.len(), "{got:?}");
+        for ((gl, gx), (wl, wx)) in got.iter().zip(want) {
+            assert_eq!(gl, wl);
+            assert!(
+                (gx - wx).abs() < 1e-9 * wx.abs().max(1.0),
+                "{gl}: {gx} vs {wx}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_curve_over_a_speed_axis_gets_the_resonance_lines() {
+        let t = table(false);
+        // SDOF: the f_n family, on speed_ratio and on rpm (speed / Ω = 60 rpm at Ω = 1).
+        let spec = CurveSpec::new("speed_ratio", "dte_pp_um");
+        let d = ViewData::curve(&t, &spec).unwrap();
+        assert_marks(
+            &marks(&d),
+            &[("f_n", 1.0), ("f_n/2", 0.5), ("f_n/3", 1.0 / 3.0)],
+        );
+        assert!(d.modes_legend.is_none());
+        let rpm = CurveSpec {
+            speed_axis: Some(SpeedAxis::Rpm),
+            ..spec.clone()
+        };
+        let d = ViewData::curve(&t, &rpm).unwrap();
+        assert_marks(
+            &marks(&d),
+            &[("f_n", 60.0), ("f_n/2", 30.0), ("f_n/3", 20.0)],
+        );
+        // A [system] plan: + the 25 % mode at 0.3 f_n; the 5 % one from a 1 % threshold.
+        let res = Resonance {
+            info: Some(ResonanceInfo {
+                natural_frequency_hz: 1000.0,
+                pinion_teeth: 20,
+            }),
+            modes: shared_modes(&[vec![(300.0, 0.25), (600.0, 0.05), (1000.0, 0.7)]]).unwrap(),
+        };
+        let f_n = "f_n = f₃ 1000 Hz (70 % mesh)";
+        let d = ViewData::curve_with(&t, &spec, &res).unwrap();
+        assert_marks(
+            &marks(&d),
+            &[
+                (f_n, 1.0),
+                ("f_n/2", 0.5),
+                ("f_n/3", 1.0 / 3.0),
+                ("f₁ 300 Hz (25 % mesh)", 0.3),
+            ],
+        );
+        assert_eq!(
+            d.modes_legend.as_deref(),
+            Some("+ modes ≥ 10 % mesh energy")
+        );
+        let low = CurveSpec {
+            mode_energy_threshold: Some(0.01),
+            ..rpm.clone()
+        };
+        let d = ViewData::curve_with(&t, &low, &res).unwrap();
+        assert_marks(
+            &marks(&d),
+            &[
+                (f_n, 60.0),
+                ("f_n/2", 30.0),
+                ("f_n/3", 20.0),
+                ("f₁ 300 Hz (25 % mesh)", 18.0),
+                ("f₂ 600 Hz (5 % mesh)", 36.0),
+            ],
+        );
+        // Drawn, labels and legend included; the CSV is the curve's only.
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("c.svg");
+        d.write(&out).unwrap();
+        let svg = std::fs::read_to_string(&out).unwrap();
+        for text in [
+            f_n,
+            "f₂ 600 Hz (5 % mesh)",
+            "resonance: f_mesh = f_n, f_n/2, f_n/3",
+        ] {
+            assert!(svg.contains(text), "SVG lacks {text:?}");
+        }
+        assert_eq!(d.csv.0, ["pinion_speed_rpm", "dte_pp_um"]);
+    }
+
+    #[test]
+    fn curves_off_speed_or_with_varying_f_n_have_no_lines() {
+        let t = table(true);
+        // Not a speed axis.
+        let d = ViewData::curve(&t, &CurveSpec::new("dte_pp_um", "speed_ratio")).unwrap();
+        assert!(d.marks.is_empty() && d.notes.is_empty());
+        // rpm at Ω = 1 is 60 on some rows, 120 on others: a note instead of lines.
+        let rpm = CurveSpec {
+            speed_axis: Some(SpeedAxis::Rpm),
+            ..CurveSpec::new("speed_ratio", "dte_pp_um")
+        };
+        let d = ViewData::curve(&t, &rpm).unwrap();
+        assert!(d.marks.is_empty());
+        assert!(
+            d.notes.iter().any(|n| n.contains("f_n varies")),
+            "{:?}",
+            d.notes
+        );
+        // On speed_ratio they are where Ω = 1/k whatever f_n is.
+        let d = ViewData::curve(&t, &CurveSpec::new("speed_ratio", "dte_pp_um")).unwrap();
+        assert_eq!(d.marks.len(), 3);
+    }
 }

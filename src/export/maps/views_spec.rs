@@ -13,6 +13,7 @@
 //! reduce = "max"                 # over every other swept column that varies (optional)
 //! name = "df"                    # DIR/curves/df.{png,svg,csv}
 //! log_y = false
+//! mode_energy_threshold = 0.10   # [system] modes with ≥ 10 % mesh energy get resonance lines
 //!
 //! [[output.bifurcation]]
 //! x = "speed_ratio"
@@ -153,6 +154,9 @@ pub struct CurveSpec {
     pub log_y: bool,
     /// How a speed x axis is shown.
     pub speed_axis: Option<SpeedAxis>,
+    /// Mesh energy fraction (0..=1) from which a `[system]` mode other than the mesh-dominant
+    /// one gets a resonance line (default 0.10).
+    pub mode_energy_threshold: Option<f64>,
 }
 
 impl CurveSpec {
@@ -163,6 +167,12 @@ impl CurveSpec {
             metric: metric.into(),
             ..CurveSpec::default()
         }
+    }
+
+    /// The mode-energy threshold in effect: the spec's, else the default 0.10.
+    pub fn mode_energy_threshold(&self) -> f64 {
+        self.mode_energy_threshold
+            .unwrap_or(crate::model::system::DEFAULT_MESH_ENERGY_THRESHOLD)
     }
 
     /// The file stem: `name`, else `x_metric` (+ `_by_series`), sanitized.
@@ -260,6 +270,7 @@ pub fn parse_views(output: Option<&toml::Value>) -> Result<(Vec<CurveSpec>, Vec<
                 "name",
                 "log_y",
                 "speed_axis",
+                "mode_energy_threshold",
             ],
         )?;
         curves.push(CurveSpec {
@@ -283,6 +294,20 @@ pub fn parse_views(output: Option<&toml::Value>) -> Result<(Vec<CurveSpec>, Vec<
                 }
             },
             speed_axis: speed_axis(&f, &t)?,
+            mode_energy_threshold: match t.get("mode_energy_threshold") {
+                None => None,
+                Some(toml::Value::Float(x)) => Some(*x),
+                Some(toml::Value::Integer(i)) => Some(*i as f64),
+                Some(v) => {
+                    return Err(Error::input(
+                        format!("{f}.mode_energy_threshold"),
+                        v,
+                        "must be a number (a fraction from 0 to 1)",
+                    ))
+                }
+            }
+            .map(|v| super::check_mode_energy_threshold(&format!("{f}.mode_energy_threshold"), v))
+            .transpose()?,
         });
     }
     let mut bifs = vec![];
@@ -391,5 +416,34 @@ mod tests {
         assert_eq!(Reduce::Min.apply(v.into_iter()), Some(1.0));
         assert_eq!(Reduce::Mean.apply(v.into_iter()), Some(2.0));
         assert_eq!(Reduce::Mean.apply(std::iter::empty()), None);
+    }
+
+    #[test]
+    fn curve_mode_energy_threshold_is_a_fraction() {
+        let head = "[[output.curve]]\nx = \"speed_ratio\"\nmetric = \"dte_pp_um\"\n";
+        let parse = |s: &str| {
+            let doc: toml::Table = toml::from_str(s).unwrap();
+            parse_views(doc.get("output")).map(|v| v.0)
+        };
+        let c = parse(&format!("{head}mode_energy_threshold = 0.25\n")).unwrap();
+        assert_eq!(c[0].mode_energy_threshold(), 0.25);
+        assert_eq!(parse(head).unwrap()[0].mode_energy_threshold(), 0.10);
+        assert_eq!(
+            parse(&format!("{head}mode_energy_threshold = 0\n")).unwrap()[0].mode_energy_threshold,
+            Some(0.0)
+        );
+        for (v, want) in [
+            ("2", "from 0 to 1"),
+            ("-0.5", "from 0 to 1"),
+            ("\"10 %\"", "must be a number"),
+        ] {
+            let e = parse(&format!("{head}mode_energy_threshold = {v}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("output.curve[0].mode_energy_threshold") && e.contains(want),
+                "{v}: {e}"
+            );
+        }
     }
 }
