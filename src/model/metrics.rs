@@ -447,8 +447,8 @@ pub const METRICS: &[MetricColumn] = &[
         ..num(
             "mesh_mode_energy_fraction",
             "mesh energy fraction of the f_n mode",
-            "share of the mesh spring in the strain energy of the mode at f_n (the mesh-dominant mode of a `[system]`; empty for the SDOF, where it is 1)",
-            |m| m.system.map_or(Cell::Empty, |s| Cell::Num(s.mesh_mode_energy_fraction)),
+            "share of the mesh spring in the strain energy of the mode at f_n (the mesh-dominant mode of a `[system]`; 1 for the SDOF, whose one mode is the mesh's)",
+            |m| Cell::Num(m.system.map_or(1.0, |s| s.mesh_mode_energy_fraction)),
         )
     },
 ];

@@ -89,6 +89,13 @@ fn small_sweep_writes_one_row_per_point_with_inputs_and_metrics() {
         "kv_iso6336",
         "iso6336_resonance_ratio",
         "iso6336_speed_range",
+        "pinion_bearing_force_max_n",
+        "wheel_bearing_force_max_n",
+        "input_shaft_torque_amp_nm",
+        "output_shaft_torque_amp_nm",
+        "pinion_bearing_regime",
+        "wheel_bearing_regime",
+        "mesh_mode_energy_fraction",
     ];
     assert_eq!(h, want);
     assert!(rows.iter().all(|r| r.len() == want.len()));
