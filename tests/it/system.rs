@@ -520,3 +520,60 @@ chunk_lanes = 2
         assert_eq!(&r[col("input_shaft_torque_amp_nm")], "");
     }
 }
+
+/// `simulate --out` of a `[system]` case: its time series and spectrum come from the same
+/// system coordinates as the engine's metrics (the spectrum's order 1 equals the device-side
+/// `dte_amp_order1_um`), and the JSON carries the bearing metrics.
+#[test]
+fn simulate_writes_the_system_time_series_and_spectrum() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("case.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "pair = {:?}
+[operating]
+speed_ratio = 0.5
+load_n_per_mm = 10
+backlash_um = 20
+[excitation]
+ste_amplitude_um = 1.0
+[integration]
+transient_mesh_cycles = 100
+record_mesh_cycles = 40
+[system]
+bearing_stiffness_n_per_um = [300, 300]
+bearing_clearance_um = [10, 0]
+",
+            crate::common::repo("sweeps/pairs/gp1.toml")
+                .display()
+                .to_string()
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    crate::common::run_ok(&[
+        "simulate",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    let mut rd = csv::Reader::from_path(out.join("spectrum.csv")).unwrap();
+    let order1: f64 = rd
+        .records()
+        .map(|r| r.unwrap())
+        .find(|r| (r[0].parse::<f64>().unwrap() - 1.0).abs() < 1e-9)
+        .unwrap()[2]
+        .parse()
+        .unwrap();
+    let dev = m["dte_amp_order1_um"].as_f64().unwrap();
+    assert!(
+        (order1 - dev).abs() <= 1e-9 * dev,
+        "spectrum {order1} vs device {dev}"
+    );
+    assert!(m["pinion_bearing_force_max_n"].as_f64().unwrap() > 0.0);
+    assert!(m["pinion_bearing_regime"].is_string());
+    assert!(m["mesh_mode_energy_fraction"].as_f64().unwrap() < 1.0);
+}
