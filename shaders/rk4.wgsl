@@ -209,22 +209,22 @@ struct Xu {
     u: array<f32, MAX_DOF>,
 }
 
-// Element forces φ_e = k̂_e g_h(ρ_e) + ĉ_e ρ_e' of coordinates 1..DOF (entry 0 is 0)
-// (kernel.rs `BlockSystem::element_forces`).
-fn element_forces(x: array<f32, MAX_DOF>, u: array<f32, MAX_DOF>, sp: SystemParams) -> array<f32, MAX_DOF> {
-    var f: array<f32, MAX_DOF>;
-    for (var e = 1u; e < DOF; e++) {
-        f[e] = sp.stiffness[e] * dead_zone(x[e], sp.clearance[e]) + sp.damping[e] * u[e];
-    }
-    return f;
-}
-
 // Elastic element forces k̂_e g_h(ρ_e) of coordinates 1..DOF (entry 0 is 0): what the record
 // window's extremes track (kernel.rs `BlockSystem::elastic_forces`).
 fn elastic_forces(x: array<f32, MAX_DOF>, sp: SystemParams) -> array<f32, MAX_DOF> {
     var f: array<f32, MAX_DOF>;
     for (var e = 1u; e < DOF; e++) {
         f[e] = sp.stiffness[e] * dead_zone(x[e], sp.clearance[e]);
+    }
+    return f;
+}
+
+// Element forces φ_e = k̂_e g_h(ρ_e) + ĉ_e ρ_e' of coordinates 1..DOF (entry 0 is 0)
+// (kernel.rs `BlockSystem::element_forces`).
+fn element_forces(x: array<f32, MAX_DOF>, u: array<f32, MAX_DOF>, sp: SystemParams) -> array<f32, MAX_DOF> {
+    var f = elastic_forces(x, sp);
+    for (var e = 1u; e < DOF; e++) {
+        f[e] += sp.damping[e] * u[e];
     }
     return f;
 }

@@ -578,19 +578,17 @@ pub fn modes_text(case: &Case, threshold: f64) -> String {
         names.join(", "),
         m.rigid_body_modes
     );
-    let _ = writeln!(s, "mass matrix M [kg·m², kg]:");
-    for i in 0..m.mass.nrows() {
-        let row: Vec<String> = (0..m.mass.ncols())
-            .map(|j| format!("{:>11.4e}", m.mass[(i, j)]))
-            .collect();
-        let _ = writeln!(s, "  {}", row.join(" "));
-    }
-    let _ = writeln!(s, "stiffness matrix K at k_m [N·m/rad, N, N/m]:");
-    for i in 0..m.stiffness.nrows() {
-        let row: Vec<String> = (0..m.stiffness.ncols())
-            .map(|j| format!("{:>11.4e}", m.stiffness[(i, j)]))
-            .collect();
-        let _ = writeln!(s, "  {}", row.join(" "));
+    for (title, a) in [
+        ("mass matrix M [kg·m², kg]", &m.mass),
+        ("stiffness matrix K at k_m [N·m/rad, N, N/m]", &m.stiffness),
+    ] {
+        let _ = writeln!(s, "{title}:");
+        for i in 0..a.nrows() {
+            let row: Vec<String> = (0..a.ncols())
+                .map(|j| format!("{:>11.4e}", a[(i, j)]))
+                .collect();
+            let _ = writeln!(s, "  {}", row.join(" "));
+        }
     }
     let els: Vec<&str> = sys
         .model

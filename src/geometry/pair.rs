@@ -500,6 +500,17 @@ impl PairGeometry {
             material.density_kg_m3 * b * PI * (dm.powi(4) - di.powi(4)) / 32.0
         })
     }
+
+    /// Masses of the same solid blanks \[kg\]: m = ρ b π (d_m² − d_i²)/4 (the default
+    /// translational masses of a `[system]` with bearings).
+    pub fn solid_blank_mass_kg(&self, material: &MaterialSpec) -> [f64; 2] {
+        let b = self.face_width_m();
+        std::array::from_fn(|i| {
+            let dm = self.tip_radius_m[i] + self.root_radius_m[i];
+            let di = 2.0 * self.bore_radius_m[i];
+            material.density_kg_m3 * b * PI * (dm * dm - di * di) / 4.0
+        })
+    }
 }
 
 /// Largest Young's modulus accepted \[GPa\]: no solid is stiffer than diamond (≈ 1.2e3 GPa);

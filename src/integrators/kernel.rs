@@ -116,10 +116,10 @@ impl<T: Real, const W: usize> BlockSystem<T, W> {
         u: &[[T; W]; MAX_DOF],
         out: &mut [[T; W]; MAX_DOF],
     ) {
+        self.elastic_forces::<D>(x, out);
         for e in 1..D {
             for l in 0..W {
-                out[e][l] =
-                    self.k[e][l] * dead_zone(x[e][l], self.h[e][l]) + self.c[e][l] * u[e][l];
+                out[e][l] += self.c[e][l] * u[e][l];
             }
         }
     }

@@ -181,18 +181,12 @@ fn resolve_system(
         }
         return Ok((m, None));
     }
-    let b = geometry.face_width_m();
-    let blank_mass = std::array::from_fn(|i| {
-        let dm = geometry.tip_radius_m[i] + geometry.root_radius_m[i];
-        let di = 2.0 * geometry.bore_radius_m[i];
-        material.density_kg_m3 * b * std::f64::consts::PI * (dm * dm - di * di) / 4.0
-    });
     let model = SystemModel::resolve(
         sys,
         &PairInputs {
             inertia_kg_m2: j,
             base_radius_m: geometry.base_radius_m,
-            blank_mass_kg: blank_mass,
+            blank_mass_kg: geometry.solid_blank_mass_kg(material),
             mean_stiffness_n_per_m: k_m,
             damping_ratio: d
                 .damping_ratio

@@ -448,6 +448,20 @@ fn pad_range(lo: f64, hi: f64) -> (f64, f64) {
     }
 }
 
+/// Test helper shared by the map and curve tests: labelled line positions `got` equal `want`
+/// (same labels in order, positions within 1e-9 relative).
+#[cfg(test)]
+pub(crate) fn assert_lines(got: &[(String, f64)], want: &[(&str, f64)]) {
+    assert_eq!(got.len(), want.len(), "{got:?}");
+    for ((gl, gx), (wl, wx)) in got.iter().zip(want) {
+        assert_eq!(gl, wl);
+        assert!(
+            (gx - wx).abs() < 1e-9 * wx.abs().max(1.0),
+            "{gl}: {gx} vs {wx}"
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -552,17 +566,6 @@ mod tests {
                 (l.label.clone(), l.segments[0][0].0)
             })
             .collect()
-    }
-
-    fn assert_lines(got: &[(String, f64)], want: &[(&str, f64)]) {
-        assert_eq!(got.len(), want.len(), "{got:?}");
-        for ((gl, gx), (wl, wx)) in got.iter().zip(want) {
-            assert_eq!(gl, wl);
-            assert!(
-                (gx - wx).abs() < 1e-9 * wx.abs().max(1.0),
-                "{gl}: {gx} vs {wx}"
-            );
-        }
     }
 
     #[test]

@@ -879,16 +879,7 @@ mod tests {
         d.marks.iter().map(|m| (m.label.clone(), m.x)).collect()
     }
 
-    fn assert_marks(got: &[(String, f64)], want: &[(&str, f64)]) {
-        assert_eq!(got.len(), want.len(), "{got:?}");
-        for ((gl, gx), (wl, wx)) in got.iter().zip(want) {
-            assert_eq!(gl, wl);
-            assert!(
-                (gx - wx).abs() < 1e-9 * wx.abs().max(1.0),
-                "{gl}: {gx} vs {wx}"
-            );
-        }
-    }
+    use super::super::assert_lines as assert_marks;
 
     #[test]
     fn a_curve_over_a_speed_axis_gets_the_resonance_lines() {
