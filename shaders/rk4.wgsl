@@ -65,6 +65,9 @@ override TABLES_IN_UNIFORM: bool = false;
 // Coordinates of every lane of the dispatch: 1 (the SDOF) or 2..=MAX_DOF (a lumped system, with
 // bindings 5 and 6), set by the host per pipeline; a dispatch never mixes coordinate counts.
 override DOF: u32 = 1u;
+// Integrate the running Fourier sums (the spectrum group of `MetricGroups`), set by the host per
+// pipeline: a run that reports no order amplitudes compiles them out.
+override SPECTRUM: bool = true;
 // The shared structs (ChunkUniform, LaneParams, LaneState, SystemParams, SystemState, Node), the
 // constants (MAX_PERIOD, contact and status codes, DIVERGED_SCALES, DIVERGED_FLOOR_UM, MAX_DOF,
 // NODE_VEC4S, UNIFORM_TABLE_VEC4S) and `unpack_node` are not declared here: the host prepends
@@ -349,16 +352,18 @@ fn end_cycle(i: u32, q: f32, cyc_sum: f32, cyc_sumsq: f32, cf: Fourier) {
     let pc = states[i].poincare;
     // Cycle n = pc − 1 of the window: the half order's phasor carries (−1)^n.
     let sign = select(1.0, -1.0, (pc % 2u) == 0u);
-    fourier_fold(i, 0u, sign * cf.h.x);
-    fourier_fold(i, 1u, sign * cf.h.y);
-    fourier_fold(i, 2u, cf.o1.x);
-    fourier_fold(i, 3u, cf.o1.y);
-    fourier_fold(i, 4u, cf.o2.x);
-    fourier_fold(i, 5u, cf.o2.y);
-    fourier_fold(i, 6u, cf.o3.x);
-    fourier_fold(i, 7u, cf.o3.y);
-    fourier_fold(i, 8u, cf.o4.x);
-    fourier_fold(i, 9u, cf.o4.y);
+    if (SPECTRUM) {
+        fourier_fold(i, 0u, sign * cf.h.x);
+        fourier_fold(i, 1u, sign * cf.h.y);
+        fourier_fold(i, 2u, cf.o1.x);
+        fourier_fold(i, 3u, cf.o1.y);
+        fourier_fold(i, 4u, cf.o2.x);
+        fourier_fold(i, 5u, cf.o2.y);
+        fourier_fold(i, 6u, cf.o3.x);
+        fourier_fold(i, 7u, cf.o3.y);
+        fourier_fold(i, 8u, cf.o4.x);
+        fourier_fold(i, 9u, cf.o4.y);
+    }
     for (var p = 1u; p <= MAX_PERIOD; p++) {
         if (pc >= p) {
             let d = abs(q - states[i].ring[(pc - p) % POINCARE_RING]);
@@ -526,7 +531,9 @@ fn integrate(first: u32, i: u32, lane: u32) {
             let x = s.q - shift;
             cyc_sum += x;
             cyc_sumsq += x * x;
-            cyc_f = fourier_add(cyc_f, x, nd2.t, nd1.t);
+            if (SPECTRUM) {
+                cyc_f = fourier_add(cyc_f, x, nd2.t, nd1.t);
+            }
             mn = min(mn, s.q);
             mx = max(mx, s.q);
             mf = max(mf, o.force);

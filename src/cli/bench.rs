@@ -36,16 +36,49 @@ pub struct Args {
     /// integrated coordinates; `gearsweep::bench::SYSTEM_TOML`) instead of the SDOF.
     #[arg(long)]
     pub system: bool,
+    /// Accumulator groups: all (every metric column, the default) or core (no spectrum sums).
+    #[arg(long, value_enum, default_value_t = MetricsArg::All)]
+    pub metrics: MetricsArg,
+    /// Write the SDOF workload (table, lanes, schedule) and this engine's f64 results into DIR
+    /// for the peers in `benches/peers/`, then exit without timing.
+    #[arg(long, value_name = "DIR")]
+    pub export_workload: Option<std::path::PathBuf>,
+}
+
+/// `--metrics`: the accumulator groups the benchmark lanes integrate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MetricsArg {
+    /// Every group (today's columns).
+    All,
+    /// The core group only (no spectrum sums).
+    Core,
 }
 
 /// Runs the benchmark and prints the median throughput.
 pub fn run(args: Args) -> anyhow::Result<()> {
     gearsweep::bench::check_args(args.lanes, args.steps, args.repeat)?;
-    let batch = if args.system {
+    let mut batch = if args.system {
         gearsweep::bench::system_workload(args.lanes, args.steps)?
     } else {
         gearsweep::bench::standard_workload(args.lanes, args.steps, None)
     };
+    batch.groups = match args.metrics {
+        MetricsArg::All => gearsweep::model::layout::MetricGroups::ALL,
+        MetricsArg::Core => gearsweep::model::layout::MetricGroups::CORE,
+    };
+    if let Some(dir) = &args.export_workload {
+        if args.system {
+            anyhow::bail!(
+                "--export-workload: the peers integrate the SDOF workload only (drop --system)"
+            );
+        }
+        gearsweep::bench::export_workload(&batch, dir)?;
+        println!(
+            "wrote the workload and its f64 results to {}",
+            dir.display()
+        );
+        return Ok(());
+    }
     let cpu = || -> Box<dyn Engine> {
         Box::new(CpuEngine {
             precision: if args.f32 {
@@ -91,10 +124,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         std::hint::black_box(engine.run(&batch, &Control::default())?);
     }
     let mut times = Vec::new();
+    let mut cpu_times = Vec::new();
     for _ in 0..args.repeat {
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), gearsweep::bench::process_cpu_seconds());
         let out = engine.run(&batch, &Control::default())?;
         times.push(t.elapsed().as_secs_f64());
+        if let (Some(a), Some(b)) = (c, gearsweep::bench::process_cpu_seconds()) {
+            cpu_times.push(b - a);
+        }
         if out
             .iter()
             .any(|s| s.status != gearsweep::model::layout::status::OK)
@@ -104,6 +141,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         std::hint::black_box(out);
     }
     times.sort_by(f64::total_cmp);
+    cpu_times.sort_by(f64::total_cmp);
     let med = times[times.len() / 2];
     let ls = batch.lane_steps() as f64;
     println!(
@@ -122,5 +160,35 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         times[times.len() - 1],
         ls / med
     );
+    // On a shared machine the wall clock counts other jobs' time too: the process's CPU time
+    // over the cores it used counts only this engine's (the CPU engine keeps every core busy).
+    if engine.describe().starts_with("cpu") && cpu_times.len() == times.len() {
+        let cpu = cpu_times[cpu_times.len() / 2] / rayon::current_num_threads() as f64;
+        if cpu > 0.0 {
+            println!(
+                "throughput by CPU time: {:.3e} lane-steps/s ({:.4} CPU-s per core, median)",
+                ls / cpu,
+                cpu
+            );
+        }
+    }
+    // The roofline: the work counted from the kernel against this machine's FMA peak.
+    if engine.describe().starts_with("cpu") {
+        let cost = gearsweep::bench::batch_step_cost(&batch);
+        let flops = cost.arith as f64 * ls / med;
+        let (p64, p32) = gearsweep::bench::measured_fma_peak(0.25);
+        let peak = if args.f32 { p32 } else { p64 };
+        let prec = if args.f32 { "f32" } else { "f64" };
+        println!(
+            "work: {} flops + {} other vector ops per lane-step (counted from the kernel); {:.1} GFLOP/s = {:.0} % of this machine's {prec} FMA peak ({:.1} GFLOP/s measured{})",
+            cost.arith,
+            cost.minmax + cost.logic,
+            flops / 1e9,
+            100.0 * flops / peak,
+            peak / 1e9,
+            gearsweep::bench::nominal_fma_peak(args.f32)
+                .map_or(String::new(), |n| format!(", {:.1} nominal", n / 1e9))
+        );
+    }
     Ok(())
 }

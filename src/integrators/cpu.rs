@@ -4,15 +4,17 @@
 
 use super::kernel::{self, BlockParams, BlockSystem};
 use super::real::Real;
+use super::simd::{Lanes, Vector};
 use super::{Batch, Control, Engine, Finals};
 use crate::error::{Error, Result};
 use crate::model::layout::{LaneParams, LaneState, SystemParams, SystemState, NODE_STRIDE};
 use rayon::prelude::*;
 
-/// Lanes per block on AVX2 / baseline machines (8 f64 = two AVX2 vectors).
-pub const BLOCK: usize = 8;
-/// Lanes per block on AVX-512 machines (measured faster than 8 there: 4.5e8 vs 4.0e8 lane-steps/s).
-pub const BLOCK_AVX512: usize = 16;
+/// AVX2 vectors per block: each stage of a step is computed for this many independent
+/// vectors side by side, so their dependency chains overlap (measured: docs/performance.md).
+/// The array vectors of the other instruction sets ([`Lanes`]: 8 f64 / 16 f32 lanes on
+/// AVX-512, 2 / 4 on the baseline) run one vector per block.
+pub const BLOCK_VECTORS: usize = 3;
 
 /// Scalar precision of a CPU run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -77,25 +79,117 @@ pub fn simd_level() -> &'static str {
 const STEPS_PER_SLICE: u32 = 8192;
 
 /// Integrates every lane of `batch` in precision `T`; returns f64 final states in lane order.
-pub fn run_batch<T: Real>(batch: &Batch, ctl: &Control) -> Result<Vec<LaneState<f64>>> {
+pub fn run_batch<T: CpuReal>(batch: &Batch, ctl: &Control) -> Result<Vec<LaneState<f64>>> {
     run_batch_full::<T>(batch, ctl).map(|(s, _)| s)
 }
 
 /// [`run_batch`] with the final system states (one per lane of a batch with systems).
-pub fn run_batch_full<T: Real>(batch: &Batch, ctl: &Control) -> Result<Finals> {
-    if simd_level() == "avx512f" {
-        run_blocks::<T, BLOCK_AVX512>(batch, ctl)
-    } else {
-        run_blocks::<T, BLOCK>(batch, ctl)
-    }
+pub fn run_batch_full<T: CpuReal>(batch: &Batch, ctl: &Control) -> Result<Finals> {
+    T::run_blocks(batch, ctl)
 }
 
-fn run_blocks<T: Real, const W: usize>(batch: &Batch, ctl: &Control) -> Result<Finals> {
+/// A scalar the CPU engine runs in (f64, f32): it picks the vector type and block of this
+/// CPU's widest instruction set.
+pub trait CpuReal: Real {
+    /// Integrates `batch` with the widest vector this CPU supports.
+    fn run_blocks(batch: &Batch, ctl: &Control) -> Result<Finals>;
+}
+
+macro_rules! cpu_real {
+    ($t:ty, $avx2:ty, $wide:literal, $base:literal) => {
+        impl CpuReal for $t {
+            fn run_blocks(batch: &Batch, ctl: &Control) -> Result<Finals> {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    if std::is_x86_feature_detected!("avx512f") {
+                        return run_blocks::<Lanes<$t, $wide>, 1, Avx512>(batch, ctl);
+                    }
+                    if std::is_x86_feature_detected!("avx2") {
+                        return run_blocks::<$avx2, BLOCK_VECTORS, Avx2>(batch, ctl);
+                    }
+                }
+                run_blocks::<Lanes<$t, $base>, 1, Baseline>(batch, ctl)
+            }
+        }
+    };
+}
+#[cfg(target_arch = "x86_64")]
+cpu_real!(f64, super::simd::F64x4, 8, 2);
+#[cfg(target_arch = "x86_64")]
+cpu_real!(f32, super::simd::F32x8, 16, 4);
+#[cfg(not(target_arch = "x86_64"))]
+cpu_real!(f64, Lanes<f64, 2>, 2, 2);
+#[cfg(not(target_arch = "x86_64"))]
+cpu_real!(f32, Lanes<f32, 4>, 4, 4);
+
+/// An instruction set the block kernel is compiled for: each kernel instantiation (slots,
+/// coordinates, groups) is its own function with that target feature, so the vector types'
+/// intrinsics inline into it and the instantiations compile in parallel.
+trait Isa {
+    /// Advances a block through the `(S, D, SPEC)` kernel compiled for this instruction set.
+    ///
+    /// # Safety
+    /// The CPU must support the instruction set (`CpuReal::run_blocks` detects it first).
+    unsafe fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const SPEC: bool>(
+        b: Block<'_, V, G>,
+        table: &[V::T],
+        span: Span,
+    );
+}
+
+/// Generates an [`Isa`] whose kernels are compiled with `$feature` (none: the baseline).
+macro_rules! isa {
+    ($name:ident, $doc:literal $(, $feature:literal)?) => {
+        #[doc = $doc]
+        struct $name;
+        impl Isa for $name {
+            $(#[target_feature(enable = $feature)])?
+            unsafe fn advance<
+                V: Vector,
+                const S: usize,
+                const D: usize,
+                const G: usize,
+                const SPEC: bool,
+            >(
+                b: Block<'_, V, G>,
+                table: &[V::T],
+                Span { m, rb, k0, k1 }: Span,
+            ) {
+                kernel::advance::<V, S, D, G, SPEC>(
+                    b.lanes,
+                    b.params,
+                    (b.sys, b.sp),
+                    table,
+                    m,
+                    rb,
+                    k0,
+                    k1,
+                )
+            }
+        }
+    };
+}
+#[cfg(target_arch = "x86_64")]
+isa!(
+    Avx512,
+    "AVX-512F (array vectors compiled to zmm instructions).",
+    "avx512f"
+);
+#[cfg(target_arch = "x86_64")]
+isa!(Avx2, "AVX2 (the intrinsic vectors).", "avx2");
+isa!(Baseline, "The target's baseline instruction set.");
+
+fn run_blocks<V: Vector, const G: usize, I: Isa>(batch: &Batch, ctl: &Control) -> Result<Finals>
+where
+    V::T: Real,
+{
+    type T<V> = <V as Vector>::T;
+    let w = G * V::LANES;
     let sched = batch.schedule;
     sched.validate()?;
     batch.check_systems()?;
     let tlen = batch.kernel_table_len();
-    let tables: Vec<T> = batch.kernel_tables(0..batch.tables.len());
+    let tables: Vec<T<V>> = batch.kernel_tables(0..batch.tables.len());
     // Group lanes by table and coordinate count so each block shares one table and one D;
     // pad the last block of a group.
     let key = |i: usize| (batch.lanes[i].table, batch.dof(i));
@@ -103,24 +197,28 @@ fn run_blocks<T: Real, const W: usize>(batch: &Batch, ctl: &Control) -> Result<F
     order.sort_by_key(|&i| key(i));
     let mut blocks: Vec<Vec<usize>> = Vec::new();
     for group in order.chunk_by(|&a, &b| key(a) == key(b)) {
-        for c in group.chunks(W) {
+        for c in group.chunks(w) {
             blocks.push(c.to_vec());
         }
     }
     let total = sched.total_steps() as u32;
+    let spectrum = batch.groups.spectrum;
     type BlockResult<T> = Result<Vec<(usize, LaneState<f64>, SystemState<T>)>>;
-    let results: Vec<BlockResult<T>> = blocks
+    let results: Vec<BlockResult<T<V>>> = blocks
         .par_iter()
         .map(|idx| {
             let pick = |l: usize| idx[l.min(idx.len() - 1)];
-            let params: [LaneParams<T>; W] =
-                std::array::from_fn(|l| batch.lanes[pick(l)].map(T::from_f64));
-            let sys_params: [SystemParams<T>; W] = std::array::from_fn(|l| {
-                batch
-                    .systems
-                    .get(pick(l))
-                    .map_or_else(SystemParams::default, |s| s.map(T::from_f64))
-            });
+            let params: Vec<LaneParams<T<V>>> = (0..w)
+                .map(|l| batch.lanes[pick(l)].map(T::<V>::from_f64))
+                .collect();
+            let sys_params: Vec<SystemParams<T<V>>> = (0..w)
+                .map(|l| {
+                    batch
+                        .systems
+                        .get(pick(l))
+                        .map_or_else(SystemParams::default, |s| s.map(T::<V>::from_f64))
+                })
+                .collect();
             let dof = batch.dof(idx[0]);
             let t = params[0].table as usize;
             if (t + 1) * tlen > tables.len() {
@@ -132,11 +230,13 @@ fn run_blocks<T: Real, const W: usize>(batch: &Batch, ctl: &Control) -> Result<F
             }
             let table = &tables[t * tlen..(t + 1) * tlen];
             let slots = params[0].slots;
-            let mut lanes: [LaneState<T>; W] =
-                std::array::from_fn(|l| kernel::initial_state(&params[l]));
-            let mut sys: [SystemState<T>; W] =
-                std::array::from_fn(|l| kernel::initial_system_state(&sys_params[l]));
-            let sp = BlockSystem::<T, W>::new(&sys_params);
+            let mut lanes: Vec<LaneState<T<V>>> =
+                params.iter().map(kernel::initial_state).collect();
+            let mut sys: Vec<SystemState<T<V>>> = sys_params
+                .iter()
+                .map(kernel::initial_system_state)
+                .collect();
+            let sp = BlockSystem::<V, G>::new(&sys_params);
             let mut k = 0;
             while k < total {
                 if ctl.cancelled() {
@@ -155,14 +255,20 @@ fn run_blocks<T: Real, const W: usize>(batch: &Batch, ctl: &Control) -> Result<F
                     sys: &mut sys,
                     sp: &sp,
                 };
-                advance_dispatch::<T, W>(slots, dof, block, table, span);
+                let kind = Kind {
+                    slots,
+                    dof,
+                    spectrum,
+                };
+                // SAFETY: `CpuReal::run_blocks` chose `I` after detecting it on this CPU.
+                unsafe { advance_kind::<V, G, I>(kind, block, table, span) };
                 ctl.tick((end - k) as u64 * idx.len() as u64);
                 k = end;
             }
             Ok(idx
                 .iter()
                 .enumerate()
-                .map(|(l, &i)| (i, lanes[l].map(T::to_f64), sys[l]))
+                .map(|(l, &i)| (i, lanes[l].map(T::<V>::to_f64), sys[l]))
                 .collect())
         })
         .collect();
@@ -172,7 +278,7 @@ fn run_blocks<T: Real, const W: usize>(batch: &Batch, ctl: &Control) -> Result<F
         for (i, s, y) in r? {
             out[i] = s;
             if let Some(o) = out_sys.get_mut(i) {
-                *o = y.map(T::to_f64);
+                *o = y.map(T::<V>::to_f64);
             }
         }
     }
@@ -180,11 +286,19 @@ fn run_blocks<T: Real, const W: usize>(batch: &Batch, ctl: &Control) -> Result<F
 }
 
 /// One block's lanes, parameters and system state/parameters.
-struct Block<'a, T: Real, const W: usize> {
-    lanes: &'a mut [LaneState<T>; W],
-    params: &'a [LaneParams<T>; W],
-    sys: &'a mut [SystemState<T>; W],
-    sp: &'a BlockSystem<T, W>,
+struct Block<'a, V: Vector, const G: usize> {
+    lanes: &'a mut [LaneState<V::T>],
+    params: &'a [LaneParams<V::T>],
+    sys: &'a mut [SystemState<V::T>],
+    sp: &'a BlockSystem<V, G>,
+}
+
+/// What a block's kernel is compiled for: slot count, coordinate count, accumulator groups.
+#[derive(Clone, Copy)]
+struct Kind {
+    slots: u32,
+    dof: u32,
+    spectrum: bool,
 }
 
 /// The steps a call advances: global steps `k0..k1` with M = `m` and the window at `rb`.
@@ -196,72 +310,37 @@ struct Span {
     k1: u32,
 }
 
-/// Runs the block kernel through the widest SIMD variant this CPU supports.
-fn advance_dispatch<T: Real, const W: usize>(
-    slots: u32,
-    dof: u32,
-    b: Block<'_, T, W>,
-    table: &[T],
+/// Runs the kernel instantiation for a block's slot count (1..=3), coordinate count (1..=5)
+/// and accumulator groups.
+///
+/// # Safety
+/// The CPU must support `I`.
+unsafe fn advance_kind<V: Vector, const G: usize, I: Isa>(
+    Kind {
+        slots,
+        dof,
+        spectrum,
+    }: Kind,
+    b: Block<'_, V, G>,
+    table: &[V::T],
     span: Span,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { advance_avx512::<T, W>(slots, dof, b, table, span) };
-            return;
-        }
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { advance_avx2::<T, W>(slots, dof, b, table, span) };
-            return;
-        }
-    }
-    advance_any::<T, W>(slots, dof, b, table, span)
-}
-
-/// A copy of [`advance_any`] compiled with a target feature (the kernel is `inline(always)`, so
-/// it is vectorised for that instruction set).
-macro_rules! simd_variant {
-    ($name:ident, $feature:literal) => {
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = $feature)]
-        unsafe fn $name<T: Real, const W: usize>(
-            slots: u32,
-            dof: u32,
-            b: Block<'_, T, W>,
-            table: &[T],
-            span: Span,
-        ) {
-            advance_any::<T, W>(slots, dof, b, table, span)
-        }
-    };
-}
-simd_variant!(advance_avx2, "avx2");
-simd_variant!(advance_avx512, "avx512f");
-
-/// The kernel instantiation for a block's slot count (1..=3) and coordinate count (1..=5).
-#[inline(always)]
-fn advance_any<T: Real, const W: usize>(
-    slots: u32,
-    dof: u32,
-    b: Block<'_, T, W>,
-    table: &[T],
-    Span { m, rb, k0, k1 }: Span,
-) {
     macro_rules! go {
-        ($s:literal, $d:literal) => {
-            kernel::advance::<T, $s, $d, W>(b.lanes, b.params, (b.sys, b.sp), table, m, rb, k0, k1)
+        ($s:literal, $d:literal, $spec:literal) => {
+            I::advance::<V, $s, $d, G, $spec>(b, table, span)
         };
     }
     macro_rules! by_dof {
         ($s:literal) => {
-            match dof {
-                1 => go!($s, 1),
-                2 => go!($s, 2),
-                3 => go!($s, 3),
-                4 => go!($s, 4),
-                _ => go!($s, 5),
+            // Lumped-system lanes always integrate the spectrum sums (a small part of their
+            // step; one instantiation instead of two per coordinate count).
+            match (dof, spectrum) {
+                (1, true) => go!($s, 1, true),
+                (1, false) => go!($s, 1, false),
+                (2, _) => go!($s, 2, true),
+                (3, _) => go!($s, 3, true),
+                (4, _) => go!($s, 4, true),
+                _ => go!($s, 5, true),
             }
         };
     }
@@ -353,7 +432,7 @@ impl Trajectory<'_> {
                 v,
                 force: force[0],
                 stiffness: node[0] + node[1] + node[2],
-                contact: st[0],
+                contact: st[0] as u32,
             });
         };
         emit(0, q[0], v[0], &table[0..NODE_STRIDE], &mut f);
@@ -369,6 +448,140 @@ impl Trajectory<'_> {
             if (k + 1) % self.every.max(1) == 0 {
                 emit(k + 1, q[0], v[0], nodes[2], &mut f);
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The vector types carry the same arithmetic: the AVX2 intrinsics, the array vectors and
+    //! the scalar give bit-identical lane states (SDOF and lumped-system lanes, both groups).
+    use super::*;
+    use crate::model::layout::MetricGroups;
+
+    fn bits(s: &[LaneState<f64>]) -> Vec<u64> {
+        s.iter()
+            .flat_map(|l| {
+                let mut v = vec![l.q, l.v, l.sum, l.sumsq, l.min_um, l.max_um, l.max_force];
+                v.extend(l.fourier);
+                v.extend(l.maxdiff);
+                v.push(l.n_separated as f64 + 1e3 * l.n_back as f64 + 1e6 * l.n_impacts as f64);
+                v.push(l.status as f64);
+                v
+            })
+            .map(f64::to_bits)
+            .collect()
+    }
+
+    fn batches() -> Vec<Batch> {
+        // 37 lanes: a partial last block on every vector width; 3 000 steps: 6 transient and 6
+        // recorded mesh cycles at M = 250, crossing chunk slices and cycle ends.
+        let mut b = crate::bench::standard_workload(37, 3000, None);
+        let mut core = b.clone();
+        core.groups = MetricGroups::CORE;
+        let sys = crate::bench::system_workload(37, 3000).expect("system workload");
+        b.groups = MetricGroups::ALL;
+        vec![b, core, sys]
+    }
+
+    /// A block runner under test.
+    type Runner = fn(&Batch, &Control) -> Result<Finals>;
+
+    fn check(reference: Runner, others: &[(&str, Runner)]) {
+        for (i, batch) in batches().iter().enumerate() {
+            let ctl = Control::default();
+            let (want, want_sys) = reference(batch, &ctl).unwrap();
+            for (name, run) in others {
+                let (got, got_sys) = run(batch, &ctl).unwrap();
+                assert_eq!(
+                    bits(&got),
+                    bits(&want),
+                    "batch {i}: {name} vs the scalar kernel"
+                );
+                let sys_bits = |s: &[SystemState<f64>]| {
+                    s.iter()
+                        .flat_map(|y| y.coord.iter().chain(&y.rate).chain(&y.force_max).copied())
+                        .map(f64::to_bits)
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(
+                    sys_bits(&got_sys),
+                    sys_bits(&want_sys),
+                    "batch {i}: {name} systems"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn vector_types_give_the_scalar_kernels_bits_f64() {
+        let mut others: Vec<(&str, Runner)> = vec![
+            ("Lanes<f64, 2>", run_blocks::<Lanes<f64, 2>, 1, Baseline>),
+            (
+                "Lanes<f64, 8> x 2",
+                run_blocks::<Lanes<f64, 8>, 2, Baseline>,
+            ),
+        ];
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            others.push((
+                "F64x4 x 3 (AVX2)",
+                run_blocks::<super::super::simd::F64x4, 3, Avx2>,
+            ));
+            others.push((
+                "F64x4 x 1 (AVX2)",
+                run_blocks::<super::super::simd::F64x4, 1, Avx2>,
+            ));
+        } else {
+            eprintln!("SKIPPED the AVX2 vectors: this CPU has no AVX2");
+        }
+        check(run_blocks::<f64, 1, Baseline>, &others);
+    }
+
+    #[test]
+    fn vector_types_give_the_scalar_kernels_bits_f32() {
+        let mut others: Vec<(&str, Runner)> =
+            vec![("Lanes<f32, 4>", run_blocks::<Lanes<f32, 4>, 1, Baseline>)];
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            others.push((
+                "F32x8 x 3 (AVX2)",
+                run_blocks::<super::super::simd::F32x8, 3, Avx2>,
+            ));
+        } else {
+            eprintln!("SKIPPED the AVX2 vectors: this CPU has no AVX2");
+        }
+        check(run_blocks::<f32, 1, Baseline>, &others);
+    }
+
+    #[test]
+    fn the_core_group_leaves_every_core_accumulator_unchanged() {
+        let all = crate::bench::standard_workload(37, 3000, None);
+        let mut core = all.clone();
+        core.groups = MetricGroups::CORE;
+        let ctl = Control::default();
+        let (a, _) = run_batch_full::<f64>(&all, &ctl).unwrap();
+        let (c, _) = run_batch_full::<f64>(&core, &ctl).unwrap();
+        for (x, y) in a.iter().zip(&c) {
+            let core_bits = |s: &LaneState<f64>| {
+                [s.q, s.v, s.sum, s.sumsq, s.min_um, s.max_um, s.max_force]
+                    .map(f64::to_bits)
+                    .to_vec()
+            };
+            assert_eq!(core_bits(x), core_bits(y));
+            assert_eq!(x.maxdiff.map(f64::to_bits), y.maxdiff.map(f64::to_bits));
+            assert_eq!(
+                (x.n_separated, x.n_back, x.n_impacts),
+                (y.n_separated, y.n_back, y.n_impacts)
+            );
+            assert!(
+                x.fourier.iter().any(|&f| f != 0.0),
+                "the spectrum group integrated"
+            );
+            assert!(
+                y.fourier.iter().all(|&f| f == 0.0),
+                "the core group skips the spectrum"
+            );
         }
     }
 }

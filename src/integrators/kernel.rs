@@ -1,8 +1,11 @@
-//! The RK4 kernel of the seed paper's equation of motion, written once, generic over the
-//! scalar (f32/f64), the number of tooth-pair slots `S` and the block width `W` (lanes that
-//! step together and share the stiffness phase, so the inner lane loops vectorise).
+//! The RK4 kernel of the seed paper's equation of motion, written once, generic over the vector
+//! type `V` ([`Vector`]: f64 or f32 lanes in an AVX2 register, an array, or one scalar), the
+//! number of tooth-pair slots `S`, the coordinate count `D` and the vectors per block `G`: a
+//! block of G × `V::LANES` lanes shares the stiffness phase and steps together; each stage is
+//! computed for the block's G vectors side by side, so G independent dependency chains cover
+//! the arithmetic latency.
 //!
-//! [`advance`] has the structure of `shaders/rk4.wgsl`'s `integrate` (W = 1 there): the same
+//! [`advance`] has the structure of `shaders/rk4.wgsl`'s `integrate` (one lane there): the same
 //! 2M + 1-node tables, steps in segments that end at a mesh-cycle boundary (per-cycle work —
 //! divergence test, cycle sums, Poincaré sample — outside the step loop), the tooth force at a
 //! recorded step's start reused from the previous step's observation, the same divergence
@@ -23,9 +26,17 @@
 //!   ρ'' = Ĝ·(φ_s − φ),  φ_0 = Σ_j κ_j g(ρ_0 + A·cos 2πφ + e_j) + ĉ_0 ρ_0',
 //!   φ_e = k̂_e g_h(ρ_e) + ĉ_e ρ_e',  g_h(u) = max(u − h, 0) + min(u + h, 0),
 //! with ρ_0 = q = x_d; every metric of x_d is accumulated exactly as for D = 1 (the SDOF,
-//! whose code path D = 1 keeps unchanged).
+//! whose code path D = 1 keeps unchanged). The drive chain's Ĝ is an arrowhead (the mesh row
+//! and column and the diagonal: elements other than the mesh share no physical coordinate), and
+//! a block whose lanes all have that pattern skips the exact zeros (13 of 25 products at D = 5);
+//! adding an exact zero to a sum that starts at +0 changes no bit, so both paths give the same
+//! numbers.
+//!
+//! The spectrum sums are a compile-time group (`SPEC`): a run that reports no order
+//! amplitudes does not integrate them (see `MetricGroups`).
 
 use super::real::Real;
+use super::simd::Vector;
 use crate::model::layout::{
     contact, status, LaneParams, LaneState, SystemParams, SystemState, DIVERGED_FLOOR_UM,
     DIVERGED_SCALES, FOURIER_SUMS, MAX_DOF, MAX_PERIOD, NODE_COS, NODE_GAP, NODE_KAPPA,
@@ -34,65 +45,83 @@ use crate::model::layout::{
 
 /// The backlash law g(u) for total backlash δ ≥ 0, branch-free.
 #[inline(always)]
-pub fn backlash<T: Real>(u: T, delta: T) -> T {
-    u.max2(T::ZERO) + (u + delta).min2(T::ZERO)
-}
-
-/// Lane parameters of a block in structure-of-arrays form.
-#[derive(Clone, Copy)]
-pub struct BlockParams<T, const W: usize> {
-    a: [T; W],
-    b: [T; W],
-    f: [T; W],
-    d: [T; W],
-    ste: [T; W],
-}
-
-impl<T: Real, const W: usize> BlockParams<T, W> {
-    /// Gathers W lanes' parameters.
-    #[inline(always)]
-    pub fn new(p: &[LaneParams<T>]) -> Self {
-        Self {
-            a: std::array::from_fn(|l| p[l].stiffness_gain),
-            b: std::array::from_fn(|l| p[l].damping_gain),
-            f: std::array::from_fn(|l| p[l].load_um),
-            d: std::array::from_fn(|l| p[l].backlash_um),
-            ste: std::array::from_fn(|l| p[l].ste_amplitude_um),
-        }
-    }
+pub fn backlash<V: Vector>(u: V, delta: V) -> V {
+    let zero = V::splat(V::T::ZERO);
+    u.max(zero) + (u + delta).min(zero)
 }
 
 /// The clearance law g_h(u) = max(u − h, 0) + min(u + h, 0) (h ≥ 0 half the clearance; h = 0
 /// gives u exactly), branch-free.
 #[inline(always)]
-pub fn dead_zone<T: Real>(u: T, h: T) -> T {
-    (u - h).max2(T::ZERO) + (u + h).min2(T::ZERO)
+pub fn dead_zone<V: Vector>(u: V, h: V) -> V {
+    let zero = V::splat(V::T::ZERO);
+    (u - h).max(zero) + (u + h).min(zero)
 }
 
-/// A block's system parameters in structure-of-arrays form (coordinates past D unused).
+/// Lane parameters of a block of G vectors (lane `g · V::LANES + i` is lane i of vector g).
 #[derive(Clone, Copy)]
-pub struct BlockSystem<T, const W: usize> {
-    g: [[[T; W]; MAX_DOF]; MAX_DOF],
-    k: [[T; W]; MAX_DOF],
-    c: [[T; W]; MAX_DOF],
-    fs: [[T; W]; MAX_DOF],
-    h: [[T; W]; MAX_DOF],
+pub struct BlockParams<V, const G: usize> {
+    a: [V; G],
+    b: [V; G],
+    f: [V; G],
+    d: [V; G],
+    neg_d: [V; G],
+    ste: [V; G],
 }
 
-impl<T: Real, const W: usize> BlockSystem<T, W> {
-    /// Gathers W lanes' system parameters.
-    pub fn new(p: &[SystemParams<T>]) -> Self {
-        let f = |a: fn(&SystemParams<T>) -> &[T; MAX_DOF]| -> [[T; W]; MAX_DOF] {
-            std::array::from_fn(|e| std::array::from_fn(|l| a(&p[l])[e]))
+/// Gathers field `f` of G × `V::LANES` lanes into vectors.
+#[inline(always)]
+fn gather<V: Vector, P, const G: usize>(p: &[P], f: impl Fn(&P) -> V::T) -> [V; G] {
+    std::array::from_fn(|g| V::from_fn(|i| f(&p[g * V::LANES + i])))
+}
+
+impl<V: Vector, const G: usize> BlockParams<V, G> {
+    /// Gathers G × `V::LANES` lanes' parameters.
+    #[inline(always)]
+    pub fn new(p: &[LaneParams<V::T>]) -> Self {
+        debug_assert!(p.len() == G * V::LANES);
+        Self {
+            a: gather(p, |l| l.stiffness_gain),
+            b: gather(p, |l| l.damping_gain),
+            f: gather(p, |l| l.load_um),
+            d: gather(p, |l| l.backlash_um),
+            neg_d: gather(p, |l| -l.backlash_um),
+            ste: gather(p, |l| l.ste_amplitude_um),
+        }
+    }
+}
+
+/// A block's system parameters (coordinates past D unused).
+#[derive(Clone, Copy)]
+pub struct BlockSystem<V, const G: usize> {
+    g: [[[V; G]; MAX_DOF]; MAX_DOF],
+    k: [[V; G]; MAX_DOF],
+    c: [[V; G]; MAX_DOF],
+    fs: [[V; G]; MAX_DOF],
+    h: [[V; G]; MAX_DOF],
+    /// Every lane's Ĝ is zero off the first row, the first column and the diagonal.
+    arrow: bool,
+}
+
+impl<V: Vector, const G: usize> BlockSystem<V, G> {
+    /// Gathers G × `V::LANES` lanes' system parameters.
+    pub fn new(p: &[SystemParams<V::T>]) -> Self {
+        let f = |a: fn(&SystemParams<V::T>) -> &[V::T; MAX_DOF]| -> [[V; G]; MAX_DOF] {
+            std::array::from_fn(|e| gather(p, |s| a(s)[e]))
         };
+        let arrow = p.iter().all(|s| {
+            (1..MAX_DOF)
+                .all(|i| (1..MAX_DOF).all(|j| i == j || s.gain[i * MAX_DOF + j] == V::T::ZERO))
+        });
         Self {
             g: std::array::from_fn(|i| {
-                std::array::from_fn(|j| std::array::from_fn(|l| p[l].gain[i * MAX_DOF + j]))
+                std::array::from_fn(|j| gather(p, |s| s.gain[i * MAX_DOF + j]))
             }),
             k: f(|p| &p.stiffness),
             c: f(|p| &p.damping),
             fs: f(|p| &p.static_force),
             h: f(|p| &p.clearance),
+            arrow,
         }
     }
 
@@ -100,26 +129,10 @@ impl<T: Real, const W: usize> BlockSystem<T, W> {
     /// record window's extremes track (a bearing's contact state is its sign, exactly 0 in the
     /// clearance).
     #[inline(always)]
-    fn elastic_forces<const D: usize>(&self, x: &[[T; W]; MAX_DOF], out: &mut [[T; W]; MAX_DOF]) {
+    fn elastic_forces<const D: usize>(&self, x: &[[V; G]; MAX_DOF], out: &mut [[V; G]; MAX_DOF]) {
         for e in 1..D {
-            for l in 0..W {
-                out[e][l] = self.k[e][l] * dead_zone(x[e][l], self.h[e][l]);
-            }
-        }
-    }
-
-    /// Element forces φ_e = k̂_e g_h(ρ_e) + ĉ_e ρ_e' of coordinates 1..D (entry 0 untouched).
-    #[inline(always)]
-    fn element_forces<const D: usize>(
-        &self,
-        x: &[[T; W]; MAX_DOF],
-        u: &[[T; W]; MAX_DOF],
-        out: &mut [[T; W]; MAX_DOF],
-    ) {
-        self.elastic_forces::<D>(x, out);
-        for e in 1..D {
-            for l in 0..W {
-                out[e][l] += self.c[e][l] * u[e][l];
+            for g in 0..G {
+                out[e][g] = self.k[e][g] * dead_zone(x[e][g], self.h[e][g]);
             }
         }
     }
@@ -129,72 +142,101 @@ impl<T: Real, const W: usize> BlockSystem<T, W> {
 /// `sys_accel`).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
-fn sys_accel<T: Real, const S: usize, const D: usize, const W: usize>(
-    x: &[[T; W]; MAX_DOF],
-    u: &[[T; W]; MAX_DOF],
-    node: &[T],
-    p: &BlockParams<T, W>,
-    sp: &BlockSystem<T, W>,
-) -> [[T; W]; MAX_DOF] {
-    let mut phi = [[T::ZERO; W]; MAX_DOF];
-    let f = tooth_force::<T, S, W>(&x[0], node, p);
-    for l in 0..W {
-        phi[0][l] = f[l] + sp.c[0][l] * u[0][l];
+fn sys_accel<V: Vector, const S: usize, const D: usize, const G: usize>(
+    x: &[[V; G]; MAX_DOF],
+    u: &[[V; G]; MAX_DOF],
+    node: &[V::T],
+    p: &BlockParams<V, G>,
+    sp: &BlockSystem<V, G>,
+) -> [[V; G]; MAX_DOF] {
+    let zero = V::splat(V::T::ZERO);
+    let mut phi = [[zero; G]; MAX_DOF];
+    let f = tooth_force::<V, S, G>(&x[0], node, p);
+    for g in 0..G {
+        phi[0][g] = f[g] + sp.c[0][g] * u[0][g];
     }
-    sp.element_forces::<D>(x, u, &mut phi);
-    let mut a = [[T::ZERO; W]; MAX_DOF];
-    for j in 0..D {
-        for l in 0..W {
-            phi[j][l] = sp.fs[j][l] - phi[j][l];
+    sp.elastic_forces::<D>(x, &mut phi);
+    for e in 1..D {
+        for g in 0..G {
+            phi[e][g] = phi[e][g] + sp.c[e][g] * u[e][g];
         }
     }
-    for i in 0..D {
+    for j in 0..D {
+        for g in 0..G {
+            phi[j][g] = sp.fs[j][g] - phi[j][g];
+        }
+    }
+    let mut a = [[zero; G]; MAX_DOF];
+    if sp.arrow {
         for j in 0..D {
-            for l in 0..W {
-                a[i][l] += sp.g[i][j][l] * phi[j][l];
+            for g in 0..G {
+                a[0][g] = a[0][g] + sp.g[0][j][g] * phi[j][g];
+            }
+        }
+        for i in 1..D {
+            for g in 0..G {
+                a[i][g] = (zero + sp.g[i][0][g] * phi[0][g]) + sp.g[i][i][g] * phi[i][g];
+            }
+        }
+    } else {
+        for i in 0..D {
+            for j in 0..D {
+                for g in 0..G {
+                    a[i][g] = a[i][g] + sp.g[i][j][g] * phi[j][g];
+                }
             }
         }
     }
     a
 }
 
+/// An RK4 stage state of a multi-coordinate block: x0 + c·dx, u0 + c·du.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn sys_stage<V: Vector, const D: usize, const G: usize>(
+    x0: &[[V; G]; MAX_DOF],
+    u0: &[[V; G]; MAX_DOF],
+    dx: &[[V; G]; MAX_DOF],
+    du: &[[V; G]; MAX_DOF],
+    c: V,
+) -> ([[V; G]; MAX_DOF], [[V; G]; MAX_DOF]) {
+    let (mut xs, mut us) = (*x0, *u0);
+    for e in 0..D {
+        for g in 0..G {
+            xs[e][g] = x0[e][g] + c * dx[e][g];
+            us[e][g] = u0[e][g] + c * du[e][g];
+        }
+    }
+    (xs, us)
+}
+
 /// One classical RK4 step of size h = 1/M of a multi-coordinate block (shader
 /// `sys_rk4_step`): coordinates `x`, rates `u` (row 0 is x_d).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub fn sys_rk4_step<T: Real, const S: usize, const D: usize, const W: usize>(
-    x: &mut [[T; W]; MAX_DOF],
-    u: &mut [[T; W]; MAX_DOF],
-    nodes: [&[T]; 3],
-    p: &BlockParams<T, W>,
-    sp: &BlockSystem<T, W>,
-    h: T,
-    sixth: T,
+pub fn sys_rk4_step<V: Vector, const S: usize, const D: usize, const G: usize>(
+    x: &mut [[V; G]; MAX_DOF],
+    u: &mut [[V; G]; MAX_DOF],
+    nodes: [&[V::T]; 3],
+    p: &BlockParams<V, G>,
+    sp: &BlockSystem<V, G>,
+    h: V::T,
+    sixth: V::T,
 ) {
-    let two = T::from_f64(2.0);
-    let half = h * T::from_f64(0.5);
-    let stage = |x0: &[[T; W]; MAX_DOF], dx: &[[T; W]; MAX_DOF], du: &[[T; W]; MAX_DOF], c: T| {
-        let mut xs = [[T::ZERO; W]; MAX_DOF];
-        let mut us = [[T::ZERO; W]; MAX_DOF];
-        for e in 0..D {
-            for l in 0..W {
-                xs[e][l] = x0[e][l] + c * dx[e][l];
-                us[e][l] = u[e][l] + c * du[e][l];
-            }
-        }
-        (xs, us)
-    };
-    let a1 = sys_accel::<T, S, D, W>(x, u, nodes[0], p, sp);
-    let (x2, u2) = stage(x, u, &a1, half);
-    let a2 = sys_accel::<T, S, D, W>(&x2, &u2, nodes[1], p, sp);
-    let (x3, u3) = stage(x, &u2, &a2, half);
-    let a3 = sys_accel::<T, S, D, W>(&x3, &u3, nodes[1], p, sp);
-    let (x4, u4) = stage(x, &u3, &a3, h);
-    let a4 = sys_accel::<T, S, D, W>(&x4, &u4, nodes[2], p, sp);
+    let two = V::splat(V::T::from_f64(2.0));
+    let half = V::splat(h * V::T::from_f64(0.5));
+    let (hv, sixth) = (V::splat(h), V::splat(sixth));
+    let a1 = sys_accel::<V, S, D, G>(x, u, nodes[0], p, sp);
+    let (x2, u2) = sys_stage::<V, D, G>(x, u, u, &a1, half);
+    let a2 = sys_accel::<V, S, D, G>(&x2, &u2, nodes[1], p, sp);
+    let (x3, u3) = sys_stage::<V, D, G>(x, u, &u2, &a2, half);
+    let a3 = sys_accel::<V, S, D, G>(&x3, &u3, nodes[1], p, sp);
+    let (x4, u4) = sys_stage::<V, D, G>(x, u, &u3, &a3, hv);
+    let a4 = sys_accel::<V, S, D, G>(&x4, &u4, nodes[2], p, sp);
     for e in 0..D {
-        for l in 0..W {
-            x[e][l] += sixth * (u[e][l] + two * (u2[e][l] + u3[e][l]) + u4[e][l]);
-            u[e][l] += sixth * (a1[e][l] + two * (a2[e][l] + a3[e][l]) + a4[e][l]);
+        for g in 0..G {
+            x[e][g] = x[e][g] + sixth * (u[e][g] + two * (u2[e][g] + u3[e][g]) + u4[e][g]);
+            u[e][g] = u[e][g] + sixth * (a1[e][g] + two * (a2[e][g] + a3[e][g]) + a4[e][g]);
         }
     }
 }
@@ -210,77 +252,79 @@ pub fn initial_system_state<T: Real>(p: &SystemParams<T>) -> SystemState<T> {
 
 /// Elastic tooth force Σ κ_j g(u_j) of every lane at one table node (shader `tooth_force`).
 #[inline(always)]
-pub fn tooth_force<T: Real, const S: usize, const W: usize>(
-    q: &[T; W],
-    node: &[T],
-    p: &BlockParams<T, W>,
-) -> [T; W] {
-    let c = node[NODE_COS];
-    let mut out = [T::ZERO; W];
-    for l in 0..W {
-        let base = q[l] + p.ste[l] * c;
-        let mut f = T::ZERO;
+pub fn tooth_force<V: Vector, const S: usize, const G: usize>(
+    q: &[V; G],
+    node: &[V::T],
+    p: &BlockParams<V, G>,
+) -> [V; G] {
+    let zero = V::splat(V::T::ZERO);
+    let c = V::splat(node[NODE_COS]);
+    let mut out = [zero; G];
+    for g in 0..G {
+        let base = q[g] + p.ste[g] * c;
+        let mut f = zero;
         for j in 0..S {
-            f += node[NODE_KAPPA + j] * backlash(base + node[NODE_GAP + j], p.d[l]);
+            f = f + V::splat(node[NODE_KAPPA + j])
+                * backlash(base + V::splat(node[NODE_GAP + j]), p.d[g]);
         }
-        out[l] = f;
+        out[g] = f;
     }
     out
 }
 
 /// Acceleration q'' of every lane at one table node (shader `accel`).
 #[inline(always)]
-fn accel<T: Real, const S: usize, const W: usize>(
-    q: &[T; W],
-    v: &[T; W],
-    node: &[T],
-    p: &BlockParams<T, W>,
-) -> [T; W] {
-    // The force sum and the acceleration in one loop over the lanes (vectorises best).
-    let c = node[NODE_COS];
-    let mut out = [T::ZERO; W];
-    for l in 0..W {
-        let base = q[l] + p.ste[l] * c;
-        let mut f = T::ZERO;
-        for j in 0..S {
-            f += node[NODE_KAPPA + j] * backlash(base + node[NODE_GAP + j], p.d[l]);
-        }
-        out[l] = p.a[l] * (p.f[l] - f) - p.b[l] * v[l];
+fn accel<V: Vector, const S: usize, const G: usize>(
+    q: &[V; G],
+    v: &[V; G],
+    node: &[V::T],
+    p: &BlockParams<V, G>,
+) -> [V; G] {
+    let mut a = tooth_force::<V, S, G>(q, node, p);
+    for g in 0..G {
+        a[g] = p.a[g] * (p.f[g] - a[g]) - p.b[g] * v[g];
     }
-    out
+    a
 }
 
-/// Elastic tooth force Σ κ_j g(u_j) \[µm of k_m deflection\] and contact state at one node
-/// (shader `observe`).
+/// A contact code ([`contact`]) as a lane value.
 #[inline(always)]
-pub fn observe<T: Real, const S: usize, const W: usize>(
-    q: &[T; W],
-    node: &[T],
-    p: &BlockParams<T, W>,
-) -> ([T; W], [u32; W]) {
-    let c = node[NODE_COS];
-    let mut force = [T::ZERO; W];
-    let mut state = [0u32; W];
-    for l in 0..W {
-        let base = q[l] + p.ste[l] * c;
-        let mut f = T::ZERO;
-        let mut drive = false;
-        let mut back = false;
+fn code<V: Vector>(c: u32) -> V {
+    V::splat(V::T::from_f64(c as f64))
+}
+
+/// Elastic tooth force Σ κ_j g(u_j) \[µm of k_m deflection\] and contact state (a [`contact`]
+/// code, as a lane value) at one node (shader `observe`).
+#[inline(always)]
+pub fn observe<V: Vector, const S: usize, const G: usize>(
+    q: &[V; G],
+    node: &[V::T],
+    p: &BlockParams<V, G>,
+) -> ([V; G], [V; G]) {
+    let zero = V::splat(V::T::ZERO);
+    let c = V::splat(node[NODE_COS]);
+    let mut force = [zero; G];
+    let mut state = [zero; G];
+    for g in 0..G {
+        let base = q[g] + p.ste[g] * c;
+        let mut f = zero;
+        let mut drive = V::none();
+        let mut back = V::none();
         for j in 0..S {
-            let u = base + node[NODE_GAP + j];
-            f += node[NODE_KAPPA + j] * backlash(u, p.d[l]);
-            let on = node[NODE_KAPPA + j] > T::ZERO;
-            drive |= on & (u > T::ZERO);
-            back |= on & (u < -p.d[l]);
+            let u = base + V::splat(node[NODE_GAP + j]);
+            f = f + V::splat(node[NODE_KAPPA + j]) * backlash(u, p.d[g]);
+            // A slot without a tooth pair (κ = 0) touches nothing: a scalar test of the node.
+            if node[NODE_KAPPA + j] > V::T::ZERO {
+                drive = V::or(drive, u.gt(zero));
+                back = V::or(back, u.lt(p.neg_d[g]));
+            }
         }
-        force[l] = f;
-        state[l] = if drive {
-            contact::DRIVE
-        } else if back {
-            contact::BACK
-        } else {
-            contact::SEPARATED
-        };
+        force[g] = f;
+        state[g] = V::select(
+            drive,
+            code(contact::DRIVE),
+            V::select(back, code(contact::BACK), code(contact::SEPARATED)),
+        );
     }
     (force, state)
 }
@@ -289,45 +333,55 @@ pub fn observe<T: Real, const S: usize, const W: usize>(
 /// at the step's start `f1` (shader `rk4_step_from`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub fn rk4_step_from<T: Real, const S: usize, const W: usize>(
-    q: &mut [T; W],
-    v: &mut [T; W],
-    f1: &[T; W],
-    nodes: [&[T]; 3],
-    p: &BlockParams<T, W>,
-    h: T,
-    sixth: T,
+pub fn rk4_step_from<V: Vector, const S: usize, const G: usize>(
+    q: &mut [V; G],
+    v: &mut [V; G],
+    f1: &[V; G],
+    nodes: [&[V::T]; 3],
+    p: &BlockParams<V, G>,
+    h: V::T,
+    sixth: V::T,
 ) {
-    let two = T::from_f64(2.0);
-    let half = h * T::from_f64(0.5);
-    let a1: [T; W] = std::array::from_fn(|l| p.a[l] * (p.f[l] - f1[l]) - p.b[l] * v[l]);
-    let q2: [T; W] = std::array::from_fn(|l| q[l] + half * v[l]);
-    let v2: [T; W] = std::array::from_fn(|l| v[l] + half * a1[l]);
-    let a2 = accel::<T, S, W>(&q2, &v2, nodes[1], p);
-    let q3: [T; W] = std::array::from_fn(|l| q[l] + half * v2[l]);
-    let v3: [T; W] = std::array::from_fn(|l| v[l] + half * a2[l]);
-    let a3 = accel::<T, S, W>(&q3, &v3, nodes[1], p);
-    let q4: [T; W] = std::array::from_fn(|l| q[l] + h * v3[l]);
-    let v4: [T; W] = std::array::from_fn(|l| v[l] + h * a3[l]);
-    let a4 = accel::<T, S, W>(&q4, &v4, nodes[2], p);
-    for l in 0..W {
-        q[l] += sixth * (v[l] + two * (v2[l] + v3[l]) + v4[l]);
-        v[l] += sixth * (a1[l] + two * (a2[l] + a3[l]) + a4[l]);
+    let two = V::splat(V::T::from_f64(2.0));
+    let half = V::splat(h * V::T::from_f64(0.5));
+    let (h, sixth) = (V::splat(h), V::splat(sixth));
+    let (mut a1, mut q2, mut v2) = (*f1, *q, *v);
+    for g in 0..G {
+        a1[g] = p.a[g] * (p.f[g] - f1[g]) - p.b[g] * v[g];
+        q2[g] = q[g] + half * v[g];
+        v2[g] = v[g] + half * a1[g];
+    }
+    let a2 = accel::<V, S, G>(&q2, &v2, nodes[1], p);
+    let (mut q3, mut v3) = (*q, *v);
+    for g in 0..G {
+        q3[g] = q[g] + half * v2[g];
+        v3[g] = v[g] + half * a2[g];
+    }
+    let a3 = accel::<V, S, G>(&q3, &v3, nodes[1], p);
+    let (mut q4, mut v4) = (*q, *v);
+    for g in 0..G {
+        q4[g] = q[g] + h * v3[g];
+        v4[g] = v[g] + h * a3[g];
+    }
+    let a4 = accel::<V, S, G>(&q4, &v4, nodes[2], p);
+    for g in 0..G {
+        q[g] = q[g] + sixth * (v[g] + two * (v2[g] + v3[g]) + v4[g]);
+        v[g] = v[g] + sixth * (a1[g] + two * (a2[g] + a3[g]) + a4[g]);
     }
 }
 
 /// One classical RK4 step of size h = 1/M for every lane of the block (shader `rk4_step`).
 #[inline(always)]
-pub fn rk4_step<T: Real, const S: usize, const W: usize>(
-    q: &mut [T; W],
-    v: &mut [T; W],
-    nodes: [&[T]; 3],
-    p: &BlockParams<T, W>,
-    h: T,
-    sixth: T,
+pub fn rk4_step<V: Vector, const S: usize, const G: usize>(
+    q: &mut [V; G],
+    v: &mut [V; G],
+    nodes: [&[V::T]; 3],
+    p: &BlockParams<V, G>,
+    h: V::T,
+    sixth: V::T,
 ) {
-    let f1 = tooth_force::<T, S, W>(q, nodes[0], p);
-    rk4_step_from::<T, S, W>(q, v, &f1, nodes, p, h, sixth);
+    let f1 = tooth_force::<V, S, G>(q, nodes[0], p);
+    rk4_step_from::<V, S, G>(q, v, &f1, nodes, p, h, sixth);
 }
 
 /// The RK4 step h = 1/M and h/6 in `T`, rounded as the host rounds the shader's uniforms.
@@ -400,21 +454,28 @@ pub fn order_phasors<T: Real>(c: T, s: T) -> [T; FOURIER_SUMS] {
 const FOURIER_BATCH: usize = 32;
 
 /// Adds the buffered steps' x_d − shift times the order phasors to the cycle's Fourier sums,
-/// step by step in order (the same additions, in the same order, as one step at a time).
+/// step by step in order for each sum (the same additions, in the same order, as one step at a
+/// time), one sum at a time so that its G accumulators stay in registers.
 #[inline(always)]
-fn fourier_flush<T: Real, const W: usize>(
-    cyc_f: &mut [[T; W]; FOURIER_SUMS],
-    x: &[[T; W]; FOURIER_BATCH],
-    cs: &[[T; 2]; FOURIER_BATCH],
+fn fourier_flush<V: Vector, const G: usize>(
+    cyc_f: &mut [[V; G]; FOURIER_SUMS],
+    x: &[[V; G]; FOURIER_BATCH],
+    cs: &[[V::T; 2]; FOURIER_BATCH],
     n: usize,
 ) {
+    let mut z = [[V::T::ZERO; FOURIER_SUMS]; FOURIER_BATCH];
     for s in 0..n {
-        let z = order_phasors(cs[s][0], cs[s][1]);
-        for i in 0..FOURIER_SUMS {
-            for l in 0..W {
-                cyc_f[i][l] += x[s][l] * z[i];
+        z[s] = order_phasors(cs[s][0], cs[s][1]);
+    }
+    for i in 0..FOURIER_SUMS {
+        let mut acc = cyc_f[i];
+        for s in 0..n {
+            let zi = V::splat(z[s][i]);
+            for g in 0..G {
+                acc[g] = acc[g] + x[s][g] * zi;
             }
         }
+        cyc_f[i] = acc;
     }
 }
 
@@ -471,37 +532,44 @@ pub fn diverged<T: Real>(q: T, v: T, limit: T) -> bool {
 /// Flags the lanes whose state left the physical range (per mesh cycle; kept out of line so
 /// the step loops keep their registers).
 #[inline(never)]
-fn flag_diverged<T: Real, const W: usize>(
-    lanes: &mut [LaneState<T>],
-    q: &[T; W],
-    v: &[T; W],
-    limit: &[T; W],
+fn flag_diverged<V: Vector, const G: usize>(
+    lanes: &mut [LaneState<V::T>],
+    params: &[LaneParams<V::T>],
+    q: &[V; G],
+    v: &[V; G],
 ) {
-    for l in 0..W {
-        if diverged(q[l], v[l], limit[l]) {
-            lanes[l].status = status::DIVERGED;
+    for (l, s) in lanes.iter_mut().enumerate() {
+        let (g, i) = (l / V::LANES, l % V::LANES);
+        if diverged(q[g].lane(i), v[g].lane(i), divergence_limit(&params[l])) {
+            s.status = status::DIVERGED;
         }
     }
 }
 
 /// [`end_cycle`] for every lane of a block, resetting the cycle sums (out of line, as above).
 #[inline(never)]
-fn end_cycles<T: Real, const W: usize>(
-    lanes: &mut [LaneState<T>],
-    q: &[T; W],
-    cyc_sum: &mut [T; W],
-    cyc_sumsq: &mut [T; W],
-    cyc_f: &mut [[T; W]; FOURIER_SUMS],
+fn end_cycles<V: Vector, const G: usize>(
+    lanes: &mut [LaneState<V::T>],
+    q: &[V; G],
+    cyc_sum: &mut [V; G],
+    cyc_sumsq: &mut [V; G],
+    cyc_f: &mut [[V; G]; FOURIER_SUMS],
 ) {
-    for l in 0..W {
-        let cf: [T; FOURIER_SUMS] = std::array::from_fn(|i| cyc_f[i][l]);
-        end_cycle(&mut lanes[l], q[l], cyc_sum[l], cyc_sumsq[l], &cf);
-        cyc_sum[l] = T::ZERO;
-        cyc_sumsq[l] = T::ZERO;
-        for c in cyc_f.iter_mut() {
-            c[l] = T::ZERO;
-        }
+    let zero = V::splat(V::T::ZERO);
+    for (l, s) in lanes.iter_mut().enumerate() {
+        let (g, i) = (l / V::LANES, l % V::LANES);
+        let cf: [V::T; FOURIER_SUMS] = std::array::from_fn(|k| cyc_f[k][g].lane(i));
+        end_cycle(
+            s,
+            q[g].lane(i),
+            cyc_sum[g].lane(i),
+            cyc_sumsq[g].lane(i),
+            &cf,
+        );
     }
+    *cyc_sum = [zero; G];
+    *cyc_sumsq = [zero; G];
+    *cyc_f = [[zero; G]; FOURIER_SUMS];
 }
 
 /// Initial state of a lane (before any step).
@@ -514,72 +582,100 @@ pub fn initial_state<T: Real>(p: &LaneParams<T>) -> LaneState<T> {
     }
 }
 
-/// Advances a block of W lanes (same table, `table` = that pair's kernel table of 2M + 1
-/// nodes) from global step `k_begin` to `k_end`, accumulating the record-window metrics on the
-/// fly. No allocation. The structure of the shader's `integrate`. With D > 1 the lanes carry a
-/// lumped system: `sys` holds their extra coordinates and `sp` their parameters (unused, and
-/// `sys` may be empty, for D = 1).
+/// A coordinate block: coordinate (or rate) e of vector g.
+type Coords<V, const G: usize> = [[V; G]; MAX_DOF];
+
+/// One step of a block with a lumped system: x_d and its rate in `q`, `v`, mirrored into row 0
+/// of the coordinates `xs`, rates `us`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub fn advance<T: Real, const S: usize, const D: usize, const W: usize>(
-    lanes: &mut [LaneState<T>],
-    params: &[LaneParams<T>],
-    (sys, sp): (&mut [SystemState<T>], &BlockSystem<T, W>),
-    table: &[T],
+fn sys_step<V: Vector, const S: usize, const D: usize, const G: usize>(
+    (q, v): (&mut [V; G], &mut [V; G]),
+    (xs, us): (&mut Coords<V, G>, &mut Coords<V, G>),
+    nodes: [&[V::T]; 3],
+    p: &BlockParams<V, G>,
+    sp: &BlockSystem<V, G>,
+    h: V::T,
+    sixth: V::T,
+) {
+    xs[0] = *q;
+    us[0] = *v;
+    sys_rk4_step::<V, S, D, G>(xs, us, nodes, p, sp, h, sixth);
+    *q = xs[0];
+    *v = us[0];
+}
+
+/// Stores a block's x_d, rate and (D > 1) system coordinates, rates and element-force
+/// extremes into its lanes.
+#[inline(never)]
+fn store<V: Vector, const D: usize, const G: usize>(
+    lanes: &mut [LaneState<V::T>],
+    sys: &mut [SystemState<V::T>],
+    (q, v): (&[V; G], &[V; G]),
+    (xs, us): (&Coords<V, G>, &Coords<V, G>),
+    (fmin, fmax): (&Coords<V, G>, &Coords<V, G>),
+) {
+    for (l, s) in lanes.iter_mut().enumerate() {
+        let (g, i) = (l / V::LANES, l % V::LANES);
+        (s.q, s.v) = (q[g].lane(i), v[g].lane(i));
+    }
+    if D > 1 {
+        for (l, s) in sys.iter_mut().enumerate() {
+            let (g, i) = (l / V::LANES, l % V::LANES);
+            for e in 1..D {
+                (s.coord[e], s.rate[e]) = (xs[e][g].lane(i), us[e][g].lane(i));
+                (s.force_min[e], s.force_max[e]) = (fmin[e][g].lane(i), fmax[e][g].lane(i));
+            }
+        }
+    }
+}
+
+/// Most steps one [`advance`] call may take: its step counters are lane values, exact in f32
+/// up to 2²⁴.
+pub const MAX_ADVANCE_STEPS: u32 = 1 << 24;
+
+/// Advances a block of G × `V::LANES` lanes (same table, `table` = that pair's kernel table of
+/// 2M + 1 nodes) from global step `k_begin` to `k_end` (at most [`MAX_ADVANCE_STEPS`] steps),
+/// accumulating the record-window metrics on the fly — the spectrum sums only with `SPEC`. No
+/// allocation. The structure of the shader's `integrate`. With D > 1 the lanes carry a lumped
+/// system: `sys` holds their extra coordinates and `sp` their parameters (unused, and `sys` may
+/// be empty, for D = 1).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const SPEC: bool>(
+    lanes: &mut [LaneState<V::T>],
+    params: &[LaneParams<V::T>],
+    (sys, sp): (&mut [SystemState<V::T>], &BlockSystem<V, G>),
+    table: &[V::T],
     steps_per_mesh: u32,
     record_begin: u32,
     k_begin: u32,
     k_end: u32,
 ) {
-    debug_assert!(lanes.len() == W && params.len() == W);
-    debug_assert!(D == 1 || sys.len() == W);
+    let w = G * V::LANES;
+    debug_assert!(lanes.len() == w && params.len() == w);
+    debug_assert!(D == 1 || sys.len() == w);
     debug_assert!(table.len() >= (2 * steps_per_mesh as usize + 1) * NODE_STRIDE);
+    debug_assert!(k_end - k_begin <= MAX_ADVANCE_STEPS);
+    let zero = V::splat(V::T::ZERO);
     let m = steps_per_mesh;
-    let p = BlockParams::<T, W>::new(params);
-    let (h, sixth) = step_sizes::<T>(m);
-    let mut q: [T; W] = std::array::from_fn(|l| lanes[l].q);
-    let mut v: [T; W] = std::array::from_fn(|l| lanes[l].v);
-    let limit: [T; W] = std::array::from_fn(|l| divergence_limit(&params[l]));
+    let p = BlockParams::<V, G>::new(params);
+    let (h, sixth) = step_sizes::<V::T>(m);
+    let mut q: [V; G] = gather(lanes, |s| s.q);
+    let mut v: [V; G] = gather(lanes, |s| s.v);
     // The system's coordinates (row 0 mirrors q, v) and element-force extremes (D > 1).
-    let mut xs = [[T::ZERO; W]; MAX_DOF];
-    let mut us = [[T::ZERO; W]; MAX_DOF];
-    let mut fmin = [[T::ZERO; W]; MAX_DOF];
-    let mut fmax = [[T::ZERO; W]; MAX_DOF];
+    let mut xs = [[zero; G]; MAX_DOF];
+    let mut us = [[zero; G]; MAX_DOF];
+    let mut fmin = [[zero; G]; MAX_DOF];
+    let mut fmax = [[zero; G]; MAX_DOF];
     if D > 1 {
         for e in 1..D {
-            for l in 0..W {
-                (xs[e][l], us[e][l]) = (sys[l].coord[e], sys[l].rate[e]);
-                (fmin[e][l], fmax[e][l]) = (sys[l].force_min[e], sys[l].force_max[e]);
-            }
+            xs[e] = gather(sys, |s| s.coord[e]);
+            us[e] = gather(sys, |s| s.rate[e]);
+            fmin[e] = gather(sys, |s| s.force_min[e]);
+            fmax[e] = gather(sys, |s| s.force_max[e]);
         }
     }
-    // One step of every lane of the block (the SDOF's own code for D = 1).
-    let step = |q: &mut [T; W],
-                v: &mut [T; W],
-                xs: &mut [[T; W]; MAX_DOF],
-                us: &mut [[T; W]; MAX_DOF],
-                nodes: [&[T]; 3]| {
-        xs[0] = *q;
-        us[0] = *v;
-        sys_rk4_step::<T, S, D, W>(xs, us, nodes, &p, sp, h, sixth);
-        *q = xs[0];
-        *v = us[0];
-    };
-    let store = |sys: &mut [SystemState<T>],
-                 xs: &[[T; W]; MAX_DOF],
-                 us: &[[T; W]; MAX_DOF],
-                 fmin: &[[T; W]; MAX_DOF],
-                 fmax: &[[T; W]; MAX_DOF]| {
-        if D > 1 {
-            for e in 1..D {
-                for l in 0..W {
-                    (sys[l].coord[e], sys[l].rate[e]) = (xs[e][l], us[e][l]);
-                    (sys[l].force_min[e], sys[l].force_max[e]) = (fmin[e][l], fmax[e][l]);
-                }
-            }
-        }
-    };
-
     let mut k = k_begin;
     let mut ph = k % m;
 
@@ -589,24 +685,34 @@ pub fn advance<T: Real, const S: usize, const D: usize, const W: usize>(
         let seg = (k_mid - k).min(m - ph); // up to the end of this mesh cycle
         for _ in 0..seg {
             if D == 1 {
-                rk4_step::<T, S, W>(&mut q, &mut v, step_nodes(table, ph), &p, h, sixth);
+                rk4_step::<V, S, G>(&mut q, &mut v, step_nodes(table, ph), &p, h, sixth);
             } else {
-                step(&mut q, &mut v, &mut xs, &mut us, step_nodes(table, ph));
+                sys_step::<V, S, D, G>(
+                    (&mut q, &mut v),
+                    (&mut xs, &mut us),
+                    step_nodes(table, ph),
+                    &p,
+                    sp,
+                    h,
+                    sixth,
+                );
             }
             ph += 1;
         }
         k += seg;
         if ph == m {
             ph = 0;
-            flag_diverged(lanes, &q, &v, &limit);
+            flag_diverged(lanes, params, &q, &v);
         }
     }
 
     // Start of the record window, observed at the step's first node.
     if record_begin >= k_begin && record_begin < k_end {
-        let (f, st) = observe::<T, S, W>(&q, node(table, 2 * ph as usize), &p);
-        for l in 0..W {
-            begin_window(&mut lanes[l], q[l], f[l], st[l]);
+        let (f, st) = observe::<V, S, G>(&q, node(table, 2 * ph as usize), &p);
+        for (l, s) in lanes.iter_mut().enumerate() {
+            let (g, i) = (l / V::LANES, l % V::LANES);
+            let code = st[g].lane(i).to_f64() as u32;
+            begin_window(s, q[g].lane(i), f[g].lane(i), code);
         }
         if D > 1 {
             sp.elastic_forces::<D>(&xs, &mut fmin);
@@ -614,93 +720,105 @@ pub fn advance<T: Real, const S: usize, const D: usize, const W: usize>(
         }
     }
     if k >= k_end {
-        for l in 0..W {
-            (lanes[l].q, lanes[l].v) = (q[l], v[l]);
-        }
-        store(sys, &xs, &us, &fmin, &fmax);
+        store::<V, D, G>(lanes, sys, (&q, &v), (&xs, &us), (&fmin, &fmax));
         return;
     }
 
-    // Recorded steps: accumulate the metrics on the fly; fold them at every cycle end.
-    let mut cyc_sum: [T; W] = std::array::from_fn(|l| lanes[l].cyc_sum);
-    let mut cyc_sumsq: [T; W] = std::array::from_fn(|l| lanes[l].cyc_sumsq);
-    let mut mn: [T; W] = std::array::from_fn(|l| lanes[l].min_um);
-    let mut mx: [T; W] = std::array::from_fn(|l| lanes[l].max_um);
-    let mut mf: [T; W] = std::array::from_fn(|l| lanes[l].max_force);
-    let mut n_sep: [u32; W] = std::array::from_fn(|l| lanes[l].n_separated);
-    let mut n_back: [u32; W] = std::array::from_fn(|l| lanes[l].n_back);
-    let mut n_imp: [u32; W] = std::array::from_fn(|l| lanes[l].n_impacts);
-    let mut prev: [u32; W] = std::array::from_fn(|l| lanes[l].contact);
-    let shift: [T; W] = std::array::from_fn(|l| lanes[l].shift);
-    // Structure of arrays (sum i of every lane contiguous), so the per-step sums vectorise.
-    let mut cyc_f: [[T; W]; FOURIER_SUMS] =
-        std::array::from_fn(|i| std::array::from_fn(|l| lanes[l].cyc_fourier[i]));
-    let mut fb_x = [[T::ZERO; W]; FOURIER_BATCH];
-    let mut fb_cs = [[T::ZERO; 2]; FOURIER_BATCH];
+    // Recorded steps: accumulate the metrics on the fly; fold them at every cycle end. The
+    // step counters are lane values here, added to the lanes' at the end of the call.
+    let mut cyc_sum: [V; G] = gather(lanes, |s| s.cyc_sum);
+    let mut cyc_sumsq: [V; G] = gather(lanes, |s| s.cyc_sumsq);
+    let mut mn: [V; G] = gather(lanes, |s| s.min_um);
+    let mut mx: [V; G] = gather(lanes, |s| s.max_um);
+    let mut mf: [V; G] = gather(lanes, |s| s.max_force);
+    let mut prev: [V; G] = gather(lanes, |s| V::T::from_f64(s.contact as f64));
+    let shift: [V; G] = gather(lanes, |s| s.shift);
+    let mut n_sep = [zero; G];
+    let mut n_back = [zero; G];
+    let mut n_imp = [zero; G];
+    let (c_sep, c_back) = (code::<V>(contact::SEPARATED), code::<V>(contact::BACK));
+    let mut cyc_f: [[V; G]; FOURIER_SUMS] =
+        std::array::from_fn(|i| gather(lanes, |s| s.cyc_fourier[i]));
+    let mut fb_x = [[zero; G]; FOURIER_BATCH];
+    let mut fb_cs = [[V::T::ZERO; 2]; FOURIER_BATCH];
     let mut nb = 0;
-    let mut f_now = tooth_force::<T, S, W>(&q, node(table, 2 * ph as usize), &p);
+    let mut f_now = tooth_force::<V, S, G>(&q, node(table, 2 * ph as usize), &p);
     while k < k_end {
         let seg = (k_end - k).min(m - ph);
         for _ in 0..seg {
             let nodes = step_nodes(table, ph);
             if D == 1 {
-                rk4_step_from::<T, S, W>(&mut q, &mut v, &f_now, nodes, &p, h, sixth);
+                rk4_step_from::<V, S, G>(&mut q, &mut v, &f_now, nodes, &p, h, sixth);
             } else {
-                step(&mut q, &mut v, &mut xs, &mut us, nodes);
-                let mut fe = [[T::ZERO; W]; MAX_DOF];
+                sys_step::<V, S, D, G>(
+                    (&mut q, &mut v),
+                    (&mut xs, &mut us),
+                    nodes,
+                    &p,
+                    sp,
+                    h,
+                    sixth,
+                );
+                let mut fe = [[zero; G]; MAX_DOF];
                 sp.elastic_forces::<D>(&xs, &mut fe);
                 for e in 1..D {
-                    for l in 0..W {
-                        fmin[e][l] = fmin[e][l].min2(fe[e][l]);
-                        fmax[e][l] = fmax[e][l].max2(fe[e][l]);
+                    for g in 0..G {
+                        fmin[e][g] = fmin[e][g].min(fe[e][g]);
+                        fmax[e][g] = fmax[e][g].max(fe[e][g]);
                     }
                 }
             }
             ph += 1;
-            let (f, st) = observe::<T, S, W>(&q, nodes[2], &p);
+            let (f, st) = observe::<V, S, G>(&q, nodes[2], &p);
             f_now = f;
-            // The Fourier sums are folded in batches (`fourier_flush`), outside this loop:
-            // their 10·W accumulators would not fit the registers beside the RK4 state.
-            fb_x[nb] = std::array::from_fn(|l| q[l] - shift[l]);
-            fb_cs[nb] = [nodes[2][NODE_TRIG], nodes[1][NODE_TRIG]];
-            nb += 1;
-            if nb == FOURIER_BATCH {
-                fourier_flush(&mut cyc_f, &fb_x, &fb_cs, nb);
-                nb = 0;
+            if SPEC {
+                // The Fourier sums are folded in batches (`fourier_flush`), outside this
+                // loop: their 10·G accumulators would not fit the registers beside the state.
+                for g in 0..G {
+                    fb_x[nb][g] = q[g] - shift[g];
+                }
+                fb_cs[nb] = [nodes[2][NODE_TRIG], nodes[1][NODE_TRIG]];
+                nb += 1;
+                if nb == FOURIER_BATCH {
+                    fourier_flush(&mut cyc_f, &fb_x, &fb_cs, nb);
+                    nb = 0;
+                }
             }
-            for l in 0..W {
-                let x = q[l] - shift[l];
-                cyc_sum[l] += x;
-                cyc_sumsq[l] += x * x;
-
-                mn[l] = mn[l].min2(q[l]);
-                mx[l] = mx[l].max2(q[l]);
-                mf[l] = mf[l].max2(f[l]);
-                n_sep[l] += (st[l] == contact::SEPARATED) as u32;
-                n_back[l] += (st[l] == contact::BACK) as u32;
+            for g in 0..G {
+                let x = q[g] - shift[g];
+                cyc_sum[g] = cyc_sum[g] + x;
+                cyc_sumsq[g] = cyc_sumsq[g] + x * x;
+                mn[g] = mn[g].min(q[g]);
+                mx[g] = mx[g].max(q[g]);
+                mf[g] = mf[g].max(f[g]);
+                n_sep[g] = n_sep[g] + V::ones(st[g].eq(c_sep));
+                n_back[g] = n_back[g] + V::ones(st[g].eq(c_back));
                 // An impact is an entry into flank contact from another state: from separation,
                 // or straight from the other flank when δ is crossed within one step.
-                n_imp[l] += (st[l] != prev[l] && st[l] != contact::SEPARATED) as u32;
-                prev[l] = st[l];
+                n_imp[g] = n_imp[g] + V::ones(V::and(st[g].ne(prev[g]), st[g].ne(c_sep)));
+                prev[g] = st[g];
             }
         }
         k += seg;
-        fourier_flush(&mut cyc_f, &fb_x, &fb_cs, nb);
-        nb = 0;
+        if SPEC {
+            fourier_flush(&mut cyc_f, &fb_x, &fb_cs, nb);
+            nb = 0;
+        }
         if ph == m {
             ph = 0;
             end_cycles(lanes, &q, &mut cyc_sum, &mut cyc_sumsq, &mut cyc_f);
-            flag_diverged(lanes, &q, &v, &limit);
+            flag_diverged(lanes, params, &q, &v);
         }
     }
-    for l in 0..W {
-        let s = &mut lanes[l];
-        (s.q, s.v) = (q[l], v[l]);
-        (s.cyc_sum, s.cyc_sumsq) = (cyc_sum[l], cyc_sumsq[l]);
-        s.cyc_fourier = std::array::from_fn(|i| cyc_f[i][l]);
-        (s.min_um, s.max_um, s.max_force) = (mn[l], mx[l], mf[l]);
-        (s.n_separated, s.n_back, s.n_impacts, s.contact) =
-            (n_sep[l], n_back[l], n_imp[l], prev[l]);
+    for (l, s) in lanes.iter_mut().enumerate() {
+        let (g, i) = (l / V::LANES, l % V::LANES);
+        (s.cyc_sum, s.cyc_sumsq) = (cyc_sum[g].lane(i), cyc_sumsq[g].lane(i));
+        s.cyc_fourier = std::array::from_fn(|k| cyc_f[k][g].lane(i));
+        (s.min_um, s.max_um, s.max_force) = (mn[g].lane(i), mx[g].lane(i), mf[g].lane(i));
+        s.n_separated += n_sep[g].lane(i).to_f64() as u32;
+        s.n_back += n_back[g].lane(i).to_f64() as u32;
+        s.n_impacts += n_imp[g].lane(i).to_f64() as u32;
+        s.contact = prev[g].lane(i).to_f64() as u32;
     }
-    store(sys, &xs, &us, &fmin, &fmax);
+    store::<V, D, G>(lanes, sys, (&q, &v), (&xs, &us), (&fmin, &fmax));
 }

@@ -6,10 +6,11 @@ pub mod cpu;
 pub mod gpu;
 pub mod kernel;
 pub mod real;
+pub mod simd;
 
 use crate::error::Result;
 use crate::model::layout::{
-    LaneParams, LaneState, SystemParams, SystemState, NODE_STRIDE, NODE_TRIG,
+    LaneParams, LaneState, MetricGroups, SystemParams, SystemState, NODE_STRIDE, NODE_TRIG,
 };
 use crate::model::{NodeTable, Schedule};
 use std::sync::atomic::AtomicBool;
@@ -26,6 +27,8 @@ pub struct Batch {
     /// Per-lane lumped systems (`[system]`): empty for a batch of SDOF lanes, else one per
     /// lane (`dof` 1 for an SDOF lane among them).
     pub systems: Vec<SystemParams<f64>>,
+    /// The optional accumulator groups the engines integrate (default: all of them).
+    pub groups: MetricGroups,
 }
 
 impl Batch {

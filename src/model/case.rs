@@ -79,6 +79,7 @@ impl Case {
             tables: vec![self.nodes.clone()],
             lanes: vec![self.lane()],
             systems: self.system_lane().into_iter().collect(),
+            groups: Default::default(),
         }
     }
 

@@ -253,6 +253,30 @@ pub struct LaneState<T> {
 }
 }
 
+/// The optional accumulator groups of a run, compiled into both engines per run (const generics
+/// on the CPU, pipeline constants on the GPU), so a run that reports none of a group's metrics
+/// does not pay for its accumulation. The core group — mean, RMS and extremes of x_d, contact
+/// counters and regime, the largest tooth force (dynamic factor), the Poincaré samples and the
+/// period, a lumped system's element-force extremes — always runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MetricGroups {
+    /// The running Fourier sums behind `dte_amp_order*_um` (ten multiply-adds per lane-step).
+    pub spectrum: bool,
+}
+
+impl MetricGroups {
+    /// Every group (today's columns).
+    pub const ALL: Self = Self { spectrum: true };
+    /// The core group only.
+    pub const CORE: Self = Self { spectrum: false };
+}
+
+impl Default for MetricGroups {
+    fn default() -> Self {
+        Self::ALL
+    }
+}
+
 /// Coordinates of the largest lumped system a lane integrates (`[system]`): the mesh x_d, two
 /// shaft twists and two bearing displacements (see [`crate::model::system`]).
 pub const MAX_DOF: usize = 5;

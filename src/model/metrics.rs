@@ -3,7 +3,9 @@
 
 use super::columns::{Cell, ColumnInfo, ColumnKind};
 use super::iso_kv::{IsoKv, SPEED_RANGE_NAMES};
-use super::layout::{status, LaneParams, LaneState, MAX_PERIOD, POINCARE_RING, SPECTRUM_ORDERS};
+use super::layout::{
+    status, LaneParams, LaneState, MetricGroups, MAX_PERIOD, POINCARE_RING, SPECTRUM_ORDERS,
+};
 use super::schedule::Schedule;
 use serde::{Deserialize, Serialize};
 
@@ -559,6 +561,21 @@ pub fn finalize(
 }
 
 const _: () = assert!(SPECTRUM_ORDERS.len() == 5);
+
+/// True for the metrics the spectrum group ([`MetricGroups::spectrum`]) computes.
+pub fn needs_spectrum(name: &str) -> bool {
+    name.starts_with("dte_amp_order")
+}
+
+impl Metrics {
+    /// Blanks the metrics of the groups not integrated (NaN: an empty CSV cell, JSON null), so
+    /// that no column shows a value the lanes did not compute.
+    pub fn keep_groups(&mut self, groups: MetricGroups) {
+        if !groups.spectrum {
+            self.dte_amp_order_um = [f64::NAN; SPECTRUM_ORDERS.len()];
+        }
+    }
+}
 
 /// Default of `integration.poincare_samples`.
 pub const DEFAULT_POINCARE_SAMPLES: usize = 32;

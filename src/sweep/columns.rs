@@ -219,6 +219,7 @@ impl ResultRow {
             f_mesh,
             combo.pair.natural_frequency_hz(),
         );
+        m.keep_groups(plan.file.metrics);
         m.set_operating(
             op.pinion_speed_rad_s(&combo.pair),
             &combo.pair,

@@ -1008,6 +1008,7 @@ pub fn run_chunk_full(
             tables: std::mem::take(tables),
             lanes,
             systems,
+            groups: plan.file.metrics,
         };
         let out = engine.run_systems(&batch, ctl);
         *tables = batch.tables;
@@ -1233,12 +1234,14 @@ pub fn estimate(plan: &Plan, engine: &mut dyn Engine, shard: (usize, usize)) -> 
         tables: plan.tables.clone(),
         lanes: lanes[..1].to_vec(),
         systems: plan.systems(&picks[..1], &lanes[..1]),
+        groups: plan.file.metrics,
     };
     engine.run(&warm, &ctl)?;
     let batch = Batch {
         schedule,
         tables: warm.tables,
         systems: plan.systems(&picks, &lanes),
+        groups: plan.file.metrics,
         lanes,
     };
     let t = Instant::now();

@@ -153,6 +153,8 @@ pub struct SweepFile {
     pub curves: Vec<crate::export::maps::CurveSpec>,
     /// The bifurcation diagrams to draw (`[[output.bifurcation]]`).
     pub bifurcations: Vec<crate::export::maps::BifurcationSpec>,
+    /// The accumulator groups the lanes integrate (`[output] metrics`: default all).
+    pub metrics: crate::model::layout::MetricGroups,
     /// SHA-256 of the file's bytes (hex).
     pub input_sha256: String,
     /// The `--set` overrides applied.
@@ -406,7 +408,13 @@ impl SweepFile {
                 "a sweep file needs a [sweep] table of axes",
             )
         })?;
-        let output = table.remove("output");
+        let mut output = table.remove("output");
+        let metrics = match output.as_mut().and_then(|o| o.as_table_mut()) {
+            Some(t) => t.remove("metrics").map_or(Ok(Default::default()), |v| {
+                metric_groups("output.metrics", &v)
+            })?,
+            None => Default::default(),
+        };
         let sweep = match sweep {
             toml::Value::Table(t) => t,
             other => return Err(Error::input("sweep", other, "must be a table")),
@@ -492,9 +500,47 @@ impl SweepFile {
             continuation,
             chunk_lanes,
             maps,
+            metrics,
             input_sha256: String::new(),
             sets: vec![],
         })
+    }
+}
+
+/// The accumulator groups of an `[output] metrics` value (`field` names it in errors): `"all"`
+/// (every group: today's columns), `"core"` (no spectrum sums), or a list of metric names (the
+/// groups those metrics need). Metrics of a group not integrated are left empty.
+pub fn metric_groups(field: &str, v: &toml::Value) -> Result<crate::model::layout::MetricGroups> {
+    use crate::model::layout::MetricGroups;
+    match v {
+        toml::Value::String(s) if s == "all" => Ok(MetricGroups::ALL),
+        toml::Value::String(s) if s == "core" => Ok(MetricGroups::CORE),
+        toml::Value::Array(names) => {
+            let mut groups = MetricGroups::CORE;
+            for (i, n) in names.iter().enumerate() {
+                let Some(name) = n.as_str() else {
+                    return Err(Error::input(
+                        format!("{field}[{i}]"),
+                        n,
+                        "must be a metric name (string)",
+                    ));
+                };
+                let Some(m) = crate::model::METRICS.iter().find(|m| m.info.name == name) else {
+                    return Err(Error::input(
+                        format!("{field}[{i}]"),
+                        name,
+                        "must be a metric column name (see the README's metric list)",
+                    ));
+                };
+                groups.spectrum |= crate::model::needs_spectrum(m.info.name);
+            }
+            Ok(groups)
+        }
+        other => Err(Error::input(
+            field,
+            other,
+            "must be \"all\" (every metric), \"core\" (no spectrum sums) or a list of metric names",
+        )),
     }
 }
 

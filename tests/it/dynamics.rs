@@ -34,6 +34,7 @@ fn run(sched: Schedule, table: NodeTable, lanes: Vec<LaneParams<f64>>) -> Vec<Me
         tables: vec![table],
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let states = run_batch::<f64>(&batch, &Control::default()).unwrap();
     states
@@ -269,6 +270,7 @@ fn f32_matches_f64_on_a_periodic_case() {
         tables: vec![table],
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let a = run_batch::<f64>(&batch, &Control::default()).unwrap();
     let b = run_batch::<f32>(&batch, &Control::default()).unwrap();

@@ -237,6 +237,7 @@ fn plan_pads_table_groups_and_respects_limits() {
         tables,
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let limits = BatchLimits {
         workgroup_size: 32,
@@ -315,6 +316,7 @@ fn plan_groups_lanes_by_table_and_coordinates() {
         tables: vec![constant_table(m), synthetic_table(m, 1.54)],
         lanes,
         systems,
+        groups: Default::default(),
     };
     let limits = BatchLimits {
         workgroup_size: 32,
@@ -431,6 +433,7 @@ fn periodic_regimes_match_the_f64_cpu_within_1e3() {
         tables: vec![synthetic_table(m, 1.54)],
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let cpu = metrics(&batch, &cpu64(&batch));
     let got = metrics(&batch, &gpu.run(&batch, &Control::default()).unwrap());
@@ -510,6 +513,7 @@ fn f32_cpu_engine_mirrors_the_shader() {
         tables: vec![synthetic_table(m, 1.54), three_slot_table(m)],
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let c32 = metrics(
         &batch,
@@ -566,6 +570,7 @@ fn impact_grid_statistics_agree_with_the_f64_cpu() {
         tables: vec![synthetic_table(m, 1.54)],
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let cpu = metrics(&batch, &cpu64(&batch));
     let got = metrics(&batch, &gpu.run(&batch, &Control::default()).unwrap());
@@ -658,6 +663,7 @@ fn more_than_65535_steps_per_lane_match_the_cpu() {
         tables: vec![synthetic_table(m, 1.54)],
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     assert!(batch.schedule.total_steps() > 65_535);
     let cpu_states = cpu64(&batch);
@@ -728,6 +734,7 @@ fn a_million_lanes_in_a_2d_grid_and_several_batches() {
         tables: vec![constant_table(m)],
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let limits = *gpu.limits();
     assert!(n > 65_535 * limits.workgroup_size as usize);
@@ -805,6 +812,7 @@ fn many_tables_small_batches_and_input_order() {
         tables,
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     assert!(plan(&batch, gpu.limits()).unwrap().batches.len() >= 8);
     let got = gpu.run(&batch, &Control::default()).unwrap();
@@ -849,6 +857,7 @@ fn divergent_lanes_are_flagged_not_written_as_numbers() {
         tables: vec![constant_table(m)],
         lanes: vec![unstable, ok, nan],
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let st = gpu.run(&batch, &Control::default()).unwrap();
     let ms = metrics(&batch, &st);
@@ -875,6 +884,7 @@ fn progress_adds_up_and_cancellation_stops_between_chunks() {
         tables: vec![constant_table(m)],
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let done = AtomicU64::new(0);
     let calls = AtomicU64::new(0);
@@ -1074,6 +1084,7 @@ fn system_batch(
         tables: Vec::new(),
         lanes: Vec::new(),
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let mut info = Vec::new();
     for (v, (name, body, dof)) in SYSTEMS.iter().enumerate() {

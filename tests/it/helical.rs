@@ -449,6 +449,7 @@ fn more_than_three_pairs_fold_into_the_slots_exactly() {
         tables: vec![folded, summed],
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     };
     let states = run_batch::<f64>(&batch, &Control::default()).unwrap();
     for pair in states.chunks(2).zip(batch.lanes.chunks(2)) {

@@ -36,6 +36,7 @@ fn batch(m: u32, t: u32, r: u32, lanes: Vec<LaneParams<f64>>) -> Batch {
         tables: vec![NodeTable::unit_constant(m)],
         lanes,
         systems: Vec::new(),
+        groups: Default::default(),
     }
 }
 

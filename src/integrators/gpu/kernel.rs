@@ -31,7 +31,8 @@ pub const DEFAULT_WORKGROUP_SIZE: u32 = 64;
 
 pub use crate::model::layout::UNIFORM_TABLE_VEC4S;
 
-/// Pipelines of one coordinate count: `SLOTS` = 1, 2, 3 × `TABLES_IN_UNIFORM` = false, true.
+/// Pipelines of one coordinate count and spectrum flag: `SLOTS` = 1, 2, 3 ×
+/// `TABLES_IN_UNIFORM` = false, true.
 type PipelineSet<P> = [[P; 2]; 3];
 
 /// The pipelines (one per tooth-pair slot count, coordinate count and table memory) and their
@@ -39,9 +40,12 @@ type PipelineSet<P> = [[P; 2]; 3];
 pub struct Rk4Kernel {
     /// Layout of group 0 (see [`Rk4Kernel::new`] for the bindings).
     pub layout: wgpu::BindGroupLayout,
-    /// SDOF pipelines (`DOF` = 1) for `SLOTS` = 1, 2, 3 × `TABLES_IN_UNIFORM` = false, true,
-    /// specialised with `WG` = [`Rk4Kernel::workgroup_size`], compiled up front.
+    /// SDOF pipelines (`DOF` = 1, `SPECTRUM` = true) for `SLOTS` = 1, 2, 3 ×
+    /// `TABLES_IN_UNIFORM` = false, true, specialised with `WG` = [`Rk4Kernel::workgroup_size`],
+    /// compiled up front.
     pipelines: PipelineSet<wgpu::ComputePipeline>,
+    /// The SDOF pipelines without the spectrum sums (`SPECTRUM` = false), compiled on first use.
+    core_pipelines: PipelineSet<OnceLock<wgpu::ComputePipeline>>,
     /// The same for `DOF` = 2..=MAX_DOF (index `DOF − 2`), compiled on first use: one D = 5
     /// pipeline takes about 0.9 s on lavapipe (measured on 2 busy cores), so all 24 up front
     /// would add an estimated 10–20 s to every engine start, for runs that mostly never use them.
@@ -183,8 +187,15 @@ impl Rk4Kernel {
             immediate_size: 0,
         });
         let pipelines = [1, 2, 3].map(|s| {
-            [false, true]
-                .map(|u| compile(device, &pipeline_layout, &module, workgroup_size, (s, 1, u)))
+            [false, true].map(|u| {
+                compile(
+                    device,
+                    &pipeline_layout,
+                    &module,
+                    workgroup_size,
+                    (s, 1, u, true),
+                )
+            })
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("compiling rk4.wgsl: {e}")));
@@ -192,6 +203,7 @@ impl Rk4Kernel {
         Ok(Self {
             layout,
             pipelines,
+            core_pipelines: Default::default(),
             sys_pipelines: Default::default(),
             module,
             pipeline_layout,
@@ -203,22 +215,28 @@ impl Rk4Kernel {
     }
 
     /// The pipeline for lanes with `slots` tooth-pair slots (1..=3) and `dof` coordinates
-    /// (1..=MAX_DOF), reading the tables from the uniform copy when `uniform_tables`. The
-    /// `dof` > 1 pipelines are compiled on their first use.
+    /// (1..=MAX_DOF), reading the tables from the uniform copy when `uniform_tables`, with the
+    /// spectrum sums when `spectrum` (lumped-system pipelines always have them). All but the
+    /// SDOF spectrum pipelines are compiled on their first use.
     pub fn pipeline(
         &self,
         slots: u32,
         dof: u32,
         uniform_tables: bool,
+        spectrum: bool,
     ) -> Result<&wgpu::ComputePipeline> {
         if !(1..=3).contains(&slots) {
             return Err(Error::input("slots", slots, "must be 1, 2 or 3"));
         }
         let (s, u) = (slots as usize - 1, uniform_tables as usize);
         match dof as usize {
-            1 => Ok(&self.pipelines[s][u]),
-            d @ 2..=MAX_DOF => {
-                let cell = &self.sys_pipelines[d - 2][s][u];
+            1 if spectrum => Ok(&self.pipelines[s][u]),
+            d @ 1..=MAX_DOF => {
+                let cell = if d == 1 {
+                    &self.core_pipelines[s][u]
+                } else {
+                    &self.sys_pipelines[d - 2][s][u]
+                };
                 if let Some(p) = cell.get() {
                     return Ok(p);
                 }
@@ -228,7 +246,7 @@ impl Rk4Kernel {
                     &self.pipeline_layout,
                     &self.module,
                     self.workgroup_size,
-                    (slots, dof, uniform_tables),
+                    (slots, dof, uniform_tables, spectrum || d > 1),
                 );
                 if let Some(e) = pollster::block_on(scope.pop()) {
                     return Err(Error::Gpu(format!(
@@ -242,13 +260,14 @@ impl Rk4Kernel {
     }
 }
 
-/// The pipeline of `module` for `(SLOTS, DOF, TABLES_IN_UNIFORM)` with `WG` = `workgroup_size`.
+/// The pipeline of `module` for `(SLOTS, DOF, TABLES_IN_UNIFORM, SPECTRUM)` with `WG` =
+/// `workgroup_size`.
 fn compile(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     module: &wgpu::ShaderModule,
     workgroup_size: u32,
-    (slots, dof, uniform): (u32, u32, bool),
+    (slots, dof, uniform, spectrum): (u32, u32, bool, bool),
 ) -> wgpu::ComputePipeline {
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some("rk4"),
@@ -261,6 +280,7 @@ fn compile(
                 ("SLOTS", slots as f64),
                 ("TABLES_IN_UNIFORM", uniform as u8 as f64),
                 ("DOF", dof as f64),
+                ("SPECTRUM", spectrum as u8 as f64),
             ],
             // The kernel uses no workgroup memory.
             zero_initialize_workgroup_memory: false,

@@ -416,6 +416,7 @@ impl Runner {
         ctl: &Control,
     ) -> Result<Finals> {
         let sched = batch.schedule;
+        let spectrum = batch.groups.spectrum;
         sched.validate()?;
         batch.check_systems()?;
         if kernel.workgroup_size != self.limits.workgroup_size {
@@ -490,7 +491,7 @@ impl Runner {
             for pb in &plan.batches {
                 let n = pb.lanes.len();
                 let sys = pb.dof > 1;
-                let pipeline = kernel.pipeline(pb.slots, pb.dof, pb.uniform_tables)?;
+                let pipeline = kernel.pipeline(pb.slots, pb.dof, pb.uniform_tables, spectrum)?;
                 let real = plan.lanes[pb.lanes.clone()]
                     .iter()
                     .filter(|s| s.is_some())
