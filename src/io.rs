@@ -51,3 +51,156 @@ pub fn write_atomic_with(path: &Path, f: impl FnOnce(&Path) -> Result<()>) -> Re
         Error::io(path, e)
     })
 }
+
+/// The files a sweep's run directory owns (its results, Poincaré samples, provenance, resume
+/// manifest and lock): no command writes one of them except the sweep (or merge) of that run.
+pub const RUN_FILES: [&str; 7] = [
+    "results.csv",
+    "poincare.csv",
+    "results.parquet",
+    "poincare.parquet",
+    "run.json",
+    "manifest.json",
+    "gearsweep.lock",
+];
+
+/// Files that mark a directory as a sweep's run directory.
+const RUN_MARKERS: [&str; 2] = ["manifest.json", "run.json"];
+
+/// `p` made absolute and resolved as the OS will when a writer creates it: its longest existing
+/// prefix through links (and its `..`), the rest with `.` and `..` taken lexically (the
+/// directories may not exist yet: `run/maps/../results.csv` is `run/results.csv` even before
+/// `run/maps/` exists, which is where a writer creating the missing directories puts it).
+fn resolved(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let a = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let comps: Vec<Component> = a.components().collect();
+    for k in (1..=comps.len()).rev() {
+        let head: PathBuf = comps[..k].iter().collect();
+        if let Ok(mut real) = std::fs::canonicalize(&head) {
+            for c in &comps[k..] {
+                match c {
+                    Component::CurDir => {}
+                    Component::ParentDir => {
+                        real.pop();
+                    }
+                    c => real.push(c),
+                }
+            }
+            return real;
+        }
+    }
+    a
+}
+
+/// True when `a` and `b` name the same file (the same resolved path, or one file through a
+/// link).
+fn same_file(a: &Path, b: &Path) -> bool {
+    if resolved(a) == resolved(b) {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        // One file under two names (a hard link).
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    false
+}
+
+/// The one output-path guard of every command that writes a file: refuses (input error on
+/// `field`, nothing written) an `out` that is one of the command's `inputs`, or a file of a
+/// sweep's run directory (a directory holding `manifest.json` or `run.json`) outside its
+/// `maps/` — its results.csv, poincare.csv, results.parquet, run.json, manifest.json, chunks
+/// and lock are the run's own data.
+pub fn guard_output(field: &str, out: &Path, inputs: &[&Path]) -> Result<()> {
+    guard_not_input(field, out, inputs)?;
+    let target = resolved(out);
+    for dir in target.ancestors().skip(1) {
+        if RUN_MARKERS.iter().any(|m| dir.join(m).is_file()) {
+            let inside = target.strip_prefix(dir).unwrap_or(&target);
+            let in_maps = inside.components().count() >= 2
+                && inside
+                    .components()
+                    .next()
+                    .is_some_and(|c| c.as_os_str() == "maps");
+            if !in_maps {
+                return Err(Error::input(
+                    field,
+                    out.display(),
+                    format!(
+                        "is a file of the run directory {} outside its maps/ (its {} are the run's own): write to {}",
+                        dir.display(),
+                        RUN_FILES.join(", "),
+                        dir.join("maps")
+                            .join(target.file_name().unwrap_or_default())
+                            .display()
+                    ),
+                ));
+            }
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// The part of [`guard_output`] for a run's own writer (sweep, merge): refuses an `out` that
+/// is one of the command's `inputs`.
+pub fn guard_not_input(field: &str, out: &Path, inputs: &[&Path]) -> Result<()> {
+    if let Some(input) = inputs.iter().find(|i| same_file(out, i)) {
+        return Err(Error::input(
+            field,
+            out.display(),
+            format!(
+                "is an input of this command ({}): writing it would overwrite the data it reads; write elsewhere{}",
+                input.display(),
+                if RUN_FILES.iter().any(|f| out.file_name().is_some_and(|n| n == *f)) {
+                    " (e.g. DIR/maps/NAME.png beside a sweep's results)"
+                } else {
+                    ""
+                }
+            ),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn guard_refuses_inputs_and_run_files() {
+        let d = tempfile::tempdir().unwrap();
+        let run = d.path().join("run");
+        std::fs::create_dir_all(run.join("maps")).unwrap();
+        std::fs::write(run.join("manifest.json"), "{}").unwrap();
+        std::fs::write(run.join("results.csv"), "a\n").unwrap();
+        let input = run.join("results.csv");
+        // The input itself, also through another spelling of the same path.
+        let other = run.join("maps").join("..").join("results.csv");
+        for out in [&input, &other] {
+            let e = guard_output("--out", out, &[&input])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("is an input of this command"), "{e}");
+        }
+        // Any run file, even one that is not this command's input.
+        for f in RUN_FILES {
+            let e = guard_output("--out", &run.join(f), &[])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("outside its maps/"), "{f}: {e}");
+        }
+        assert!(guard_output("--out", &run.join("chunks").join("x.csv"), &[]).is_err());
+        // maps/ and directories outside runs are fine.
+        guard_output("--out", &run.join("maps").join("a.png"), &[&input]).unwrap();
+        guard_output("--out", &d.path().join("a.csv"), &[&input]).unwrap();
+        // A plain input file outside any run.
+        let pair = d.path().join("pair.toml");
+        std::fs::write(&pair, "").unwrap();
+        assert!(guard_output("--plot", &pair, &[&pair]).is_err());
+    }
+}

@@ -17,5 +17,6 @@ pub mod model;
 pub mod report;
 pub mod stiffness;
 pub mod sweep;
+pub mod validity;
 
 pub use error::{Error, Result};

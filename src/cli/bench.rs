@@ -12,13 +12,13 @@ use std::time::Instant;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Lanes (1 to 4194304).
-    #[arg(long, default_value_t = 4096)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 4096)]
     pub lanes: usize,
     /// RK4 steps per lane: a multiple of 250 (steps per mesh period), 250 to 100000000.
-    #[arg(long, default_value_t = 20000)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 20000)]
     pub steps: u32,
     /// Repetitions, 1 to 1000 (the median is reported).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 5)]
     pub repeat: usize,
     /// Run the CPU engine in f32 instead of f64.
     #[arg(long)]
@@ -30,7 +30,7 @@ pub struct Args {
     #[arg(long)]
     pub adapter: Option<String>,
     /// GPU workgroup size (lanes per workgroup; the shader's `WG` override constant).
-    #[arg(long, value_name = "N")]
+    #[arg(long, allow_negative_numbers = true, value_name = "N")]
     pub wg: Option<u32>,
     /// Lanes with the 6-degree-of-freedom `[system]` (motor, shafts, load, bearings: 5
     /// integrated coordinates; `gearsweep::bench::SYSTEM_TOML`) instead of the SDOF.

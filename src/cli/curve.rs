@@ -33,7 +33,7 @@ pub struct Args {
     pub log_y: bool,
     /// Mesh energy fraction (0..1, default 0.10) from which a [system] mode recorded in the
     /// run's run.json gets a resonance line.
-    #[arg(long, value_name = "FRACTION")]
+    #[arg(long, allow_negative_numbers = true, value_name = "FRACTION")]
     pub mode_energy_threshold: Option<f64>,
     /// Output file: .png, .svg or .csv.
     #[arg(long, value_name = "FILE")]
@@ -83,7 +83,7 @@ fn input_file(field: &str, p: &std::path::Path, what: &str) -> gearsweep::Result
 
 /// Runs `gearsweep curve`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    maps::output_kind(&args.out)?;
+    maps::output_kind(&args.out).map_err(maps::relabel_cli)?;
     let spec = CurveSpec {
         x: args.x,
         metric: args.metric,
@@ -103,11 +103,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .transpose()?,
     };
     input_file("RESULTS", &args.results, "a sweep's results.csv")?;
+    gearsweep::io::guard_output("--out", &args.out, &[&args.results])?;
     let t = ResultsTable::read(&args.results)?;
     let res = gearsweep::sweep::output::resonance_of_run(
         args.results.parent().unwrap_or(std::path::Path::new(".")),
     );
-    let d = ViewData::curve_with(&t, &spec, &res)?;
+    let d = ViewData::curve_with(&t, &spec, &res).map_err(maps::relabel_cli)?;
     for n in &d.notes {
         eprintln!("note: {n}");
     }
@@ -118,7 +119,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// Runs `gearsweep bifurcation`.
 pub fn run_bifurcation(args: BifArgs) -> anyhow::Result<()> {
-    maps::output_kind(&args.out)?;
+    maps::output_kind(&args.out).map_err(maps::relabel_cli)?;
     let spec = BifurcationSpec {
         x: args.x,
         filters: filters(&args.filters)?,
@@ -129,11 +130,13 @@ pub fn run_bifurcation(args: BifArgs) -> anyhow::Result<()> {
     let poincare = args.dir.join(gearsweep::sweep::poincare::POINCARE_CSV);
     input_file("DIR", &results, "a sweep directory with results.csv")?;
     input_file("DIR", &poincare, "a sweep directory with poincare.csv")?;
+    gearsweep::io::guard_output("--out", &args.out, &[&results, &poincare])?;
     let d = ViewData::bifurcation(
         &ResultsTable::read(&results)?,
         &ResultsTable::read(&poincare)?,
         &spec,
-    )?;
+    )
+    .map_err(maps::relabel_cli)?;
     for n in &d.notes {
         eprintln!("note: {n}");
     }

@@ -34,7 +34,7 @@ pub struct Args {
     #[arg(long)]
     pub adapter: Option<String>,
     /// Time-series decimation: keep every N-th step (default: ≥ 16 samples per natural period).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub every: Option<u32>,
     /// Part of the run in timeseries.csv and dte.png: record (the metrics' window), transient
     /// (t = 0 to the record start) or all (the whole run).
@@ -42,14 +42,25 @@ pub struct Args {
     pub window: Window,
     /// Mesh cycles covered by timeseries.csv and dte.png: the last N cycles of `--window` (0:
     /// all of it). The metrics and spectrum always cover the record window.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 10)]
     pub timeseries_cycles: u32,
 }
 
 /// Runs `gearsweep simulate`.
 pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
+    if args.every == Some(0) {
+        return Err(Error::input(
+            "--every",
+            0,
+            "keep every N-th step: N must be >= 1 (leave --every out for the default)",
+        )
+        .into());
+    }
     if let Some(dir) = &args.out {
         refuse_sweep_dir(dir)?;
+        for f in OUT_FILES {
+            gearsweep::io::guard_output("--out", &dir.join(f), &[&args.file])?;
+        }
     }
     let case = Case::resolve(CaseFile::load_with(
         &args.file,
@@ -92,6 +103,15 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     }
     Ok(super::Outcome::Done)
 }
+
+/// The files `simulate --out DIR` writes in DIR.
+const OUT_FILES: [&str; 5] = [
+    "timeseries.csv",
+    "metrics.json",
+    "dte.png",
+    "spectrum.csv",
+    "spectrum.png",
+];
 
 /// Refuses (exit 2) an `--out` that holds a sweep run, or is a folder of one (`maps/`): the
 /// files of simulate would mix with the sweep's.

@@ -22,11 +22,11 @@ pub struct Args {
     #[arg(long, value_name = "OUT.png|OUT.svg")]
     pub plot: Option<PathBuf>,
     /// Samples per mesh cycle.
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1024)]
     pub samples: usize,
     /// Normal load per face width F_n/b \[N/mm\]: adds the loaded transmission error (with the
     /// pair's `[modification]`) to the summary, the JSON, `--table` and `--plot`.
-    #[arg(long, value_name = "N_PER_MM")]
+    #[arg(long, allow_negative_numbers = true, value_name = "N_PER_MM")]
     pub load: Option<f64>,
     /// Override an input value, e.g. `--set pair.face_width_mm=20`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -175,6 +175,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // Check the output paths before any work, so a bad one writes nothing.
     if let Some(p) = &args.plot {
         plot_format("--plot", p)?;
+        gearsweep::io::guard_output("--plot", p, &[&args.file])?;
+    }
+    if let Some(p) = &args.table {
+        gearsweep::io::guard_output("--table", p, &[&args.file])?;
+    }
+    if let (Some(p), Some(t)) = (&args.plot, &args.table) {
+        gearsweep::io::guard_output("--plot", p, &[t])?;
     }
     let report = compute(&args)?;
     if let Some(p) = &args.table {

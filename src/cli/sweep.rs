@@ -47,14 +47,14 @@ pub struct Args {
     pub break_lock: bool,
     /// Stop after integrating N chunks in this process, as an interruption would (exit 130,
     /// the directory stays resumable): for time-boxed scheduler jobs.
-    #[arg(long, value_name = "N")]
+    #[arg(long, allow_negative_numbers = true, value_name = "N")]
     pub stop_after_chunks: Option<usize>,
     /// Print the plan (points, lane-steps, estimated time and output size) and exit; writes nothing.
     #[arg(long)]
     pub dry_run: bool,
     /// Run only shard K of N (0-based) of the grid, or `auto` from the scheduler's environment
     /// (SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX); combine the shards with `gearsweep merge`.
-    #[arg(long, value_name = "K/N|auto", value_parser = gearsweep::sweep::shard::parse_arg)]
+    #[arg(long, allow_hyphen_values = true, value_name = "K/N|auto", value_parser = gearsweep::sweep::shard::parse_arg)]
     pub shard: Option<gearsweep::sweep::shard::ShardArg>,
     /// Results file(s): results.csv, results.parquet (typed columns, same rows) or both.
     #[arg(long, value_enum, default_value_t = ResultsFormat::Csv)]
@@ -67,6 +67,14 @@ static CANCEL: AtomicBool = AtomicBool::new(false);
 pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     let t0 = Instant::now();
     // Everything is checked before anything is written.
+    if args.stop_after_chunks == Some(0) {
+        return Err(gearsweep::Error::input(
+            "--stop-after-chunks",
+            0,
+            "must be >= 1 (the number of chunks to integrate before stopping; leave it out to run them all)",
+        )
+        .into());
+    }
     let plan = Plan::new(SweepFile::load(&args.file, &args.sets)?)?;
     let shard = gearsweep::sweep::shard::resolve(args.shard)?;
     let shard_ident = gearsweep::sweep::shard::identity(&plan, &shard)?;
@@ -98,6 +106,8 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         eprintln!("warning: {w}");
     }
     if args.dry_run {
+        // The output specs, as the run checks them before its first lane.
+        output::check_outputs_planned(&plan)?;
         eprintln!(
             "--dry-run: nothing integrated, nothing written; --out {}",
             describe_out(&args.out)
@@ -105,6 +115,10 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         return Ok(super::Outcome::Done);
     }
 
+    // The run writes its own files in --out: none of them may be the sweep file.
+    for name in gearsweep::io::RUN_FILES {
+        gearsweep::io::guard_not_input("--out", &args.out.join(name), &[&args.file])?;
+    }
     // The writer's lock of --out, held until this command ends (released on errors and on
     // SIGINT/SIGTERM/SIGHUP too).
     let lock = DirLock::acquire(&args.out, "--out", args.break_lock)?;
@@ -120,6 +134,10 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         eprintln!("\nsignal received: stopping after dropping the chunk in flight (a second signal stops at once)");
     });
     // --force on a directory holding a run: build the new run beside it, swap when complete.
+    if args.force && output::read_manifest(&args.out)?.is_none() {
+        // No run to replace: --force still never runs into a directory of someone else's files.
+        only_gearsweep_files(&args.out)?;
+    }
     let staging = if args.force && output::read_manifest(&args.out)?.is_some() {
         only_gearsweep_files(&args.out)?;
         let st = sibling(&args.out, "new");

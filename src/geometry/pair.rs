@@ -529,7 +529,9 @@ pub fn validate_material(material: &MaterialSpec) -> Result<()> {
             ),
         ));
     }
+    crate::validity::check("material.youngs_modulus_gpa", material.youngs_modulus_gpa)?;
     require_positive("material.density_kg_m3", material.density_kg_m3)?;
+    crate::validity::check("material.density_kg_m3", material.density_kg_m3)?;
     if !(material.poisson_ratio >= 0.0 && material.poisson_ratio < 0.5) {
         return Err(Error::input(
             "material.poisson_ratio",
@@ -554,7 +556,9 @@ fn check_inputs(spec: &PairSpec) -> Result<()> {
         }
     }
     require_positive("pair.module_mm", spec.module_mm)?;
+    crate::validity::check("pair.module_mm", spec.module_mm)?;
     require_positive("pair.face_width_mm", spec.face_width_mm)?;
+    crate::validity::check("pair.face_width_mm", spec.face_width_mm)?;
     require_positive("pair.addendum_coeff", spec.addendum_coeff)?;
     require_positive("pair.dedendum_coeff", spec.dedendum_coeff)?;
     for (i, x) in spec.profile_shift.iter().enumerate() {

@@ -2,13 +2,15 @@
 //!
 //! ```text
 //! c'     = c'_th C_M C_R C_B (E/E_st)                (stiffness/iso6336.rs), × (w/100)^0.25 if w < 100 N/mm
-//! c_γα   = c' (0.75 ε_α + 0.25)                       (ε_γ = ε_α for spur pairs)
+//! c_γα   = c' (0.75 ε_α + 0.25)                       (the transverse ε_α, also for helical pairs)
 //! m_red  = (π/8)(d_m1/d_b1)² d_m1² / [1/((1−q1⁴)ρ1) + 1/((1−q2⁴)ρ2 u²)]   (eq. 30) [kg/mm]
 //!          d_m = (d_a + d_f)/2, q = d_i/d_m, u = z2/z1
 //! n_E1   = 30000/(π z1) √(c_γα/m_red)  [min⁻¹]        (eq. 6);  N = n1/n_E1  (eq. 9)
-//! w      = F_t K_A / b,  F_t = F_n cos α_t            (reference-circle tangential force)
+//! w      = F_t K_A / b,  F_t = F_bt cos α_t           (reference-circle tangential force, α_t
+//!          the transverse pressure angle; F_bt the transverse line-of-action force)
 //! B_p    = c' f_pb,eff / w,  B_f = c' f_fα,eff / w,  B_k = |1 − c' C_a / w|
 //! N_S    = 0.85 (w ≥ 100), else 0.5 + 0.35 √(w/100)
+//! C_v1…C_v7 from ε_γ = ε_α + ε_β (Table 8: ε_γ ≤ 2 or > 2)
 //! subcritical    N ≤ N_S:        K_v = N (C_v1 B_p + C_v2 B_f + C_v3 B_k) + 1
 //! main resonance N_S < N ≤ 1.15: K_v = C_v1 B_p + C_v2 B_f + C_v4 B_k + 1
 //! intermediate   1.15 < N < 1.5: K_v = K_v(1.5) + (K_v(1.15) − K_v(1.5))(1.5 − N)/0.35
@@ -87,11 +89,13 @@ pub struct IsoPair {
     pub z1: f64,
     /// c' without the low-load factor \[N/(mm·µm)\].
     pub single_stiffness: f64,
-    /// ε_γ = ε_α (spur).
+    /// ε_α, the transverse contact ratio (c_γα).
+    pub eps_alpha: f64,
+    /// ε_γ = ε_α + ε_β (the C_v coefficients; = ε_α for spur pairs).
     pub eps_gamma: f64,
     /// m_red \[kg/mm\] (eq. 30).
     pub m_red_kg_per_mm: f64,
-    /// cos α_t (F_t = F_n cos α_t).
+    /// cos α_t, the transverse pressure angle (F_t = F_bt cos α_t; cos α for spur pairs).
     pub cos_alpha_t: f64,
     /// b \[mm\].
     pub face_width_mm: f64,
@@ -187,7 +191,18 @@ impl IsoPair {
             material.density_kg_m3 * 1e-9,
             s.teeth[1] as f64 / s.teeth[0] as f64,
         );
-        let cos_at = geom.pressure_angle_rad.cos();
+        // Transverse: F_t = F_bt cos α_t and f_pb = f_pt cos α_t (α_t = α for spur pairs).
+        let cos_at = geom.transverse_pressure_angle_rad.cos();
+        let given = [
+            ("iso6336.pitch_deviation_um", spec.pitch_deviation_um),
+            ("iso6336.profile_deviation_um", spec.profile_deviation_um),
+            ("iso6336.tip_relief_um", spec.tip_relief_um),
+            ("iso6336.application_factor", spec.application_factor),
+            ("iso6336.sigma_hlim_mpa", spec.sigma_hlim_mpa),
+        ];
+        for (key, v) in given.iter().filter_map(|(k, v)| v.map(|v| (*k, v))) {
+            crate::validity::check(key, v)?;
+        }
         let sigma = spec.sigma_hlim_mpa.unwrap_or(1500.0);
         let (f_pb, f_fa, b_k_one) = match (
             spec.accuracy_grade,
@@ -208,7 +223,7 @@ impl IsoPair {
                 let eff = |f: f64| (f - (0.075 * f).min(3.0)).max(0.0);
                 (eff(fpb), eff(ffa), a >= 6)
             }
-            (None, Some(p), Some(f)) => (p.max(0.0), f.max(0.0), false),
+            (None, Some(p), Some(f)) => (p, f, false),
             _ => {
                 return Err(Error::input(
                     "iso6336",
@@ -220,7 +235,8 @@ impl IsoPair {
         Ok(IsoPair {
             z1: s.teeth[0] as f64,
             single_stiffness: st.single_stiffness_n_per_mm_um,
-            // ε_γ = ε_α + ε_β chooses the C_v coefficients (= ε_α for spur pairs).
+            // c_γα takes the transverse ε_α; ε_γ = ε_α + ε_β chooses the C_v coefficients.
+            eps_alpha: geom.contact_ratio,
             eps_gamma: geom.total_contact_ratio,
             m_red_kg_per_mm: m_red,
             cos_alpha_t: cos_at,
@@ -236,7 +252,8 @@ impl IsoPair {
         })
     }
 
-    /// K_v at pinion speed n1 \[min⁻¹\] and normal (line-of-action) force F_n \[N\].
+    /// K_v at pinion speed n1 \[min⁻¹\] and the transverse line-of-action force F_bt \[N\]
+    /// (F_n of a spur pair).
     pub fn kv(&self, n1_rpm: f64, normal_force_n: f64) -> IsoKv {
         let w = normal_force_n * self.cos_alpha_t * self.k_a / self.face_width_mm;
         let c1 = if w < 100.0 {
@@ -245,7 +262,7 @@ impl IsoPair {
             self.single_stiffness
         };
         let e = self.eps_gamma;
-        let c_ga = c1 * (0.75 * e + 0.25);
+        let c_ga = c1 * (0.75 * self.eps_alpha + 0.25);
         let n_e1 =
             30000.0 / (std::f64::consts::PI * self.z1) * (c_ga / self.m_red_kg_per_mm).sqrt();
         let n = n1_rpm / n_e1;

@@ -127,6 +127,7 @@ impl OperatingPoint {
             Speed::Ratio(r) => require_positive("operating.speed_ratio", r)?,
         }
         require_positive("operating.load_n_per_mm", self.load_n_per_mm)?;
+        crate::validity::check("operating.load_n_per_mm", self.load_n_per_mm)?;
         require_non_negative("operating.backlash_um", self.backlash_um)?;
         require_non_negative("dynamics.damping_ratio", self.damping_ratio)?;
         if self.damping_ratio >= 1.0 {
@@ -137,10 +138,12 @@ impl OperatingPoint {
             ));
         }
         require_non_negative("excitation.ste_amplitude_um", self.ste_amplitude_um)?;
+        crate::validity::check("excitation.ste_amplitude_um", self.ste_amplitude_um)?;
         if let Some(x) = self.dte0_um {
             if !x.is_finite() {
                 return Err(Error::input("initial.dte_um", x, "must be finite"));
             }
+            crate::validity::check("initial.dte_um", x)?;
         }
         if !self.dte_velocity_mm_s.is_finite() {
             return Err(Error::input(

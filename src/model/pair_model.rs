@@ -263,6 +263,7 @@ impl PairModel {
                     )
                 })?;
                 require_positive("stiffness.mean_n_per_um", k)?;
+                crate::validity::check("stiffness.mean_n_per_um", k)?;
                 (
                     StiffnessSource::Constant(k * 1e6),
                     MeshStiffnessTable::constant(k * 1e6, 2),

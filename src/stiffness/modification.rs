@@ -136,14 +136,27 @@ fn named(field: &str, gear: usize) -> String {
     format!("modification.{field}[{gear}]")
 }
 
-fn resolve_amounts(field: &str, v: Option<PerGear<f64>>) -> Result<[f64; 2]> {
+fn resolve_amounts(field: &str, v: Option<PerGear<f64>>, geom: &PairGeometry) -> Result<[f64; 2]> {
     let a = v.map_or([0.0; 2], |v| v.get());
+    // The whole depth of the tooth, (h_aP* + h_fP*) m_n: no relief removes more than that.
+    let s = &geom.spec;
+    let depth_um = (s.addendum_coeff + s.dedendum_coeff) * s.module_mm * 1e3;
     for (g, x) in a.iter().enumerate() {
         if !x.is_finite() || *x < 0.0 {
             return Err(Error::input(
                 named(field, g),
                 x,
                 "a relief amount is material removed: it must be a finite number >= 0",
+            ));
+        }
+        crate::validity::check(&named(field, g), *x)?;
+        if *x > depth_um {
+            return Err(Error::input(
+                named(field, g),
+                crate::error::num(*x),
+                format!(
+                    "a relief larger than the tooth: it must not exceed the whole depth of the tooth (h_aP* + h_fP*) m_n = {depth_um:.1} µm"
+                ),
             ));
         }
     }
@@ -193,10 +206,31 @@ impl ReliefProfile {
             }
             Ok(out)
         };
-        let tip_c = resolve_amounts("tip_relief_um", spec.tip_relief_um)?;
-        let root_c = resolve_amounts("root_relief_um", spec.root_relief_um)?;
+        let tip_c = resolve_amounts("tip_relief_um", spec.tip_relief_um, geom)?;
+        let root_c = resolve_amounts("root_relief_um", spec.root_relief_um, geom)?;
         let tip_l = lengths("tip_relief_length_mm", spec.tip_relief_length_mm)?;
         let root_l = lengths("root_relief_length_mm", spec.root_relief_length_mm)?;
+        // On one flank the tip relief and the root relief must leave each other room: the
+        // pinion's tip zone ends the path (g_α − L_a1 … g_α), its root zone starts it (0 … L_f1);
+        // the wheel's tip zone starts it (0 … L_a2), its root zone ends it (g_α − L_f2 … g_α).
+        for gear in 0..2 {
+            if tip_c[gear] > 0.0
+                && root_c[gear] > 0.0
+                && tip_l[gear] + root_l[gear] > g * (1.0 + 1e-12)
+            {
+                return Err(Error::input(
+                    format!("modification.root_relief_length_mm[{gear}]"),
+                    format!("{:.4} mm", root_l[gear] * 1e3),
+                    format!(
+                        "the tip and root relief zones of the {} overlap on the path of contact: L_a + L_f = {:.4} + {:.4} mm must not exceed g_alpha = {:.4} mm",
+                        if gear == 0 { "pinion" } else { "wheel" },
+                        tip_l[gear] * 1e3,
+                        root_l[gear] * 1e3,
+                        g * 1e3
+                    ),
+                ));
+            }
+        }
         let mk = |c: [f64; 2], l: [f64; 2]| {
             std::array::from_fn(|i| Relief {
                 amount_um: c[i],

@@ -147,6 +147,13 @@ impl MeshStiffnessTable {
                     "pair stiffnesses must be finite and >= 0",
                 ));
             }
+            for (j, v) in k.iter().enumerate() {
+                crate::validity::check_as(
+                    &format!("{field} row {} pair{}", i + 1, j + 1),
+                    "stiffness.table.stiffness_n_per_um",
+                    v * 1e-6,
+                )?;
+            }
             if k[0] <= 0.0 {
                 return Err(Error::input(
                     format!("{field} row {}", i + 1),

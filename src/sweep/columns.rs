@@ -210,6 +210,31 @@ impl ResultRow {
         state: &LaneState<f64>,
         sys: Option<&SystemState<f64>>,
     ) -> Self {
+        Self::build(plan, point, direction, lane, state, sys, true)
+    }
+
+    /// The row of `point` without integrating: its inputs as [`new`](Self::new) writes them
+    /// (the metrics of `state`, no loaded TE solve) — the stand-in the output specs are checked
+    /// against at plan time.
+    pub fn planned(
+        plan: &Plan,
+        point: usize,
+        direction: Option<Direction>,
+        lane: &LaneParams<f64>,
+        state: &LaneState<f64>,
+    ) -> Self {
+        Self::build(plan, point, direction, lane, state, None, false)
+    }
+
+    fn build(
+        plan: &Plan,
+        point: usize,
+        direction: Option<Direction>,
+        lane: &LaneParams<f64>,
+        state: &LaneState<f64>,
+        sys: Option<&SystemState<f64>>,
+        with_static_te: bool,
+    ) -> Self {
         let (combo, op) = plan.point(point);
         let f_mesh = op.mesh_frequency_hz(&combo.pair);
         let mut m = finalize(
@@ -271,8 +296,12 @@ impl ResultRow {
             stiffness_ripple: has_stiffness_ripple(plan).then(|| combo.pair.reference.ripple()),
             metrics: m,
             static_te: plan.static_te.then(|| {
-                let s = combo.pair.static_te(op.load_n_per_mm);
-                [s.pp, s.mean]
+                if with_static_te {
+                    let s = combo.pair.static_te(op.load_n_per_mm);
+                    [s.pp, s.mean]
+                } else {
+                    [f64::NAN; 2]
+                }
             }),
         }
     }

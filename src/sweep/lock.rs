@@ -16,7 +16,9 @@
 //!   checked from here: it is refused with the instruction to pass `--break-lock` once the
 //!   holder is known to be gone (a failed node, a cancelled job). Breaking goes through
 //!   `gearsweep.lock.break` (also `create_new`), so two processes breaking the same stale lock
-//!   do not both win.
+//!   do not both win. `--break-lock` never removes the lock of a holder that is alive on this
+//!   host (running or stopped): it is refused, naming the pid; for a holder on another host it
+//!   says whose lock it overrides.
 
 use crate::error::{Error, Result};
 use std::io::Write;
@@ -154,26 +156,47 @@ impl DirLock {
             let (text, holder) = read_holder(&path)?;
             let Some(text) = text else { continue }; // released meanwhile: retry
             let verdict = match &holder {
-                _ if break_lock => Verdict::Break(format!(
-                    "--break-lock: removed the lock {} of {}",
-                    path.display(),
-                    holder.as_ref().map_or("an unknown holder (unreadable lock file)".into(), Holder::describe)
-                )),
                 Some(h) if h.host == me.host => match alive(h) {
                     Some(false) => Verdict::Break(format!(
                         "took over the stale lock {} of {}: that process is gone (killed or crashed); its finished chunks are kept",
                         path.display(),
                         h.describe()
                     )),
-                    _ => Verdict::Refuse(format!(
+                    Some(true) if break_lock => Verdict::Refuse(format!(
+                        "--break-lock refused: the lock's holder, {}, is alive on this host (pid {} exists, running or stopped): breaking its lock would let two writers mix their rows; stop it first (`kill {}`), or wait for it to finish, or choose another directory",
+                        h.describe(),
+                        h.pid,
+                        h.pid
+                    )),
+                    Some(true) => Verdict::Refuse(format!(
                         "is being written by {}: wait for it to finish (or stop it), or choose another directory",
                         h.describe()
                     )),
+                    None if break_lock => Verdict::Break(format!(
+                        "--break-lock: removed the lock {} of {} (whether that process still runs cannot be told on this system)",
+                        path.display(),
+                        h.describe()
+                    )),
+                    None => Verdict::Refuse(format!(
+                        "is being written by {} (whether it still runs cannot be told on this system): wait for it, or rerun with --break-lock once it is gone",
+                        h.describe()
+                    )),
                 },
+                Some(h) if break_lock => Verdict::Break(format!(
+                    "--break-lock: removed the lock {} of {}, a process on another host that cannot be checked from {}: its lock is overridden; if it is still running, it and this process now both write to {}",
+                    path.display(),
+                    h.describe(),
+                    me.host,
+                    dir.display()
+                )),
                 Some(h) => Verdict::Refuse(format!(
                     "is locked by {}, a process on another host, which cannot be checked from {}: if it is still running, wait for it or choose another directory; if it is gone (a failed node, a cancelled or timed-out job), rerun with --break-lock to remove its lock",
                     h.describe(),
                     me.host
+                )),
+                None if break_lock => Verdict::Break(format!(
+                    "--break-lock: removed the lock {} of an unknown holder (unreadable lock file)",
+                    path.display()
                 )),
                 None => Verdict::Refuse(format!(
                     "is locked ({} exists but does not say by whom): if no gearsweep is writing there, rerun with --break-lock to remove it",
@@ -303,6 +326,9 @@ fn alive(h: &Holder) -> Option<bool> {
         if !Path::new(&format!("/proc/{}", h.pid)).exists() {
             return Some(false);
         }
+        if proc_state(h.pid) == Some('Z') {
+            return Some(false); // a zombie: it has exited, only its parent has not reaped it
+        }
         return match (h.proc_start, proc_start(h.pid)) {
             (Some(a), Some(b)) => Some(a == b), // a different start: the pid was reused
             _ => Some(true),
@@ -316,6 +342,16 @@ fn alive(h: &Holder) -> Option<bool> {
         .status()
         .ok()
         .map(|s| s.success())
+}
+
+/// Field 3 of `/proc/PID/stat` (the state: R, S, D, T, Z, ...).
+fn proc_state(pid: u32) -> Option<char> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    s[s.rfind(')')? + 1..]
+        .split_whitespace()
+        .next()?
+        .chars()
+        .next()
 }
 
 /// Field 22 of `/proc/PID/stat` (start time in clock ticks after boot).

@@ -43,7 +43,62 @@ pub struct MergeOptions {
 
 /// A shard's results file: `results.csv`, else `results.parquet` (a `--format parquet` run).
 fn shard_results(s: &Shard) -> PathBuf {
+    // The one the shard recorded (verified by `verify_shard_files`), else what is there.
+    for n in [super::parquet::RESULTS_CSV, super::parquet::RESULTS_PARQUET] {
+        if s.manifest.files.contains_key(n) {
+            return s.dir.join(n);
+        }
+    }
     super::parquet::results_file(&s.dir).unwrap_or_else(|| s.dir.join("results.csv"))
+}
+
+/// Every final file a merge reads is the one its shard wrote: the SHA-256 recorded in the
+/// shard's manifest.json, no final file the shard did not write, and every shard with
+/// Poincaré samples or none.
+fn verify_shard_files(shards: &[Shard]) -> Result<()> {
+    for s in shards {
+        if let Some(problem) = output::final_files_problem(&s.dir, &s.manifest)? {
+            let [k, n] = s.manifest.shard;
+            return Err(Error::input(
+                "merge DIR",
+                s.dir.display(),
+                format!(
+                    "shard {k}/{n}: {problem}; rerun the shard (`gearsweep sweep {} --shard {k}/{n} --force --out {}`)",
+                    s.manifest.file.display(),
+                    s.dir.display()
+                ),
+            ));
+        }
+    }
+    let pc = super::poincare::POINCARE_CSV;
+    let (with, without): (Vec<&Shard>, Vec<&Shard>) = shards
+        .iter()
+        .partition(|s| s.manifest.files.contains_key(pc));
+    if !with.is_empty() && !without.is_empty() {
+        let name = |v: &[&Shard]| {
+            v.iter()
+                .map(|s| {
+                    format!(
+                        "{}/{} in {}",
+                        s.manifest.shard[0],
+                        s.manifest.shard[1],
+                        s.dir.display()
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        return Err(Error::input(
+            "merge DIR...",
+            format!("{pc} of {} shard(s)", with.len()),
+            format!(
+                "shard(s) {} wrote {pc} but shard(s) {} did not: they were run differently; rerun those",
+                name(&with),
+                name(&without)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// What a merge reports.
@@ -446,6 +501,11 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
             ),
         ));
     }
+    if let Some(f) = &opts.file {
+        for name in crate::io::RUN_FILES {
+            crate::io::guard_not_input("--out", &opts.out.join(name), &[f])?;
+        }
+    }
     let shards = opts
         .dirs
         .iter()
@@ -466,6 +526,7 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
             });
         }
     }
+    verify_shard_files(&shards)?;
     let header = columns(&plan);
     let mut rows = 0usize;
     for s in &shards {
@@ -579,6 +640,7 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
             done: vec![],
             rows,
             complete: true,
+            files: output::final_digests(&opts.out, &output::FINAL_FILES)?,
         },
     )?;
     Ok(MergeSummary {

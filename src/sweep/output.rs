@@ -80,6 +80,90 @@ pub struct Manifest {
     pub rows: usize,
     /// True once results.csv is complete.
     pub complete: bool,
+    /// SHA-256 of each final file of a complete run ([`FINAL_FILES`] present when it finished):
+    /// merge and `--resume` verify them before they use a file.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub files: std::collections::BTreeMap<String, String>,
+}
+
+/// The final files of a run that [`Manifest::files`] records.
+pub const FINAL_FILES: [&str; 4] = [
+    "results.csv",
+    "results.parquet",
+    "poincare.csv",
+    "poincare.parquet",
+];
+
+/// Lower-case hex SHA-256 of a file's bytes.
+pub fn sha256_file(path: &Path) -> Result<String> {
+    use sha2::Digest;
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut h = sha2::Sha256::new();
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = f.read(&mut buf).map_err(|e| Error::io(path, e))?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// The SHA-256 of each of `names` (final files of `dir`) that exists.
+pub fn final_digests(
+    dir: &Path,
+    names: &[&str],
+) -> Result<std::collections::BTreeMap<String, String>> {
+    let mut m = std::collections::BTreeMap::new();
+    for n in names {
+        let p = dir.join(n);
+        if p.is_file() {
+            m.insert(n.to_string(), sha256_file(&p)?);
+        }
+    }
+    Ok(m)
+}
+
+/// What is wrong with the final files of the complete run in `dir` (manifest `m`), if
+/// anything: a recorded file missing or with another SHA-256 (edited, damaged), or a final
+/// file present that the run did not write (a stray results.csv beside a Parquet run).
+pub fn final_files_problem(dir: &Path, m: &Manifest) -> Result<Option<String>> {
+    if m.files.is_empty() {
+        return Ok(Some(
+            "its manifest.json records no SHA-256 of its final files (written by an older gearsweep), so they cannot be verified".into(),
+        ));
+    }
+    for (name, want) in &m.files {
+        let p = dir.join(name);
+        if !p.is_file() {
+            return Ok(Some(format!(
+                "{} is missing (the run wrote it: its manifest.json records it)",
+                p.display()
+            )));
+        }
+        let got = sha256_file(&p)?;
+        if &got != want {
+            return Ok(Some(format!(
+                "{} is not the file the run wrote (SHA-256 {} here, {} in its manifest.json): it was edited or damaged",
+                p.display(),
+                &got[..12],
+                &want[..12.min(want.len())]
+            )));
+        }
+    }
+    if let Some(stray) = FINAL_FILES
+        .iter()
+        .find(|n| !m.files.contains_key(**n) && dir.join(n).is_file())
+    {
+        return Ok(Some(format!(
+            "{} is not a file the run wrote (its manifest.json records {}): remove it",
+            dir.join(stray).display(),
+            m.files.keys().cloned().collect::<Vec<_>>().join(", ")
+        )));
+    }
+    Ok(None)
 }
 
 /// Reads `DIR/manifest.json` when present.
@@ -289,6 +373,106 @@ pub fn check_maps(maps: &[MapSpec], columns: &[String]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Plans larger than this many rows skip [`check_outputs_planned`]'s stand-in table (the
+/// column checks of [`check_maps`] and [`check_views`] still apply).
+pub const PLANNED_CHECK_MAX_ROWS: usize = 400_000;
+
+/// A stand-in for an empty metric cell: a value of the column's kind, `None` for a number.
+fn placeholder(column: &str) -> Option<String> {
+    use crate::model::columns::ColumnKind as K;
+    let base = column.rsplit('.').next().unwrap_or(column);
+    match super::columns::lookup(base).map(|c| c.kind) {
+        Some(K::Categorical(values)) => Some(values.first().copied().unwrap_or("x").to_string()),
+        Some(K::Boolean) => Some("true".into()),
+        Some(K::Text) => Some("x".into()),
+        _ => None,
+    }
+}
+
+/// Checks every `[[output.map]]`, `[[output.curve]]` and `[[output.bifurcation]]` of the plan
+/// before any lane runs (nothing is written when one is refused): against the columns, and
+/// then by building each (as the drawers do after integrating) on a stand-in of the run's
+/// results.csv and poincare.csv — every row with its real inputs, a placeholder in each
+/// response metric. So a `where` value the sweep never takes, a swept column left unfixed,
+/// `color_min` on a categorical metric, two specs writing one file name or a bifurcation
+/// without Poincaré samples are refused at plan time, naming `output.curve[1].where` etc.
+pub fn check_outputs_planned(plan: &Plan) -> Result<()> {
+    let header = columns(plan);
+    check_maps(&plan.file.maps, &header)?;
+    check_views(plan, &header)?;
+    let f = &plan.file;
+    if f.maps.is_empty() && f.curves.is_empty() && f.bifurcations.is_empty() {
+        return Ok(());
+    }
+    let count = if f.bifurcations.is_empty() {
+        0
+    } else {
+        super::poincare::count(plan)?
+    };
+    if plan.rows() * (1 + count) > PLANNED_CHECK_MAX_ROWS {
+        return Ok(());
+    }
+    let state = LaneState::<f64>::default();
+    let fill: Vec<Option<String>> = header.iter().map(|c| placeholder(c)).collect();
+    // The response columns (what integrating computes) all get stand-ins.
+    let outputs: Vec<bool> = header
+        .iter()
+        .map(|c| c != "point_id" && super::columns::is_output_column(c))
+        .collect();
+    let mut rows = Vec::with_capacity(plan.rows());
+    let mut samples = Vec::new();
+    let with_dir = plan.continuation == super::spec::Continuation::Both;
+    for u in 0..plan.units() {
+        let unit = plan.unit(u);
+        for p in unit.first_point..unit.first_point + unit.points {
+            let lane = plan.lane(p);
+            let mut cells =
+                super::columns::ResultRow::planned(plan, p, unit.direction, &lane, &state)
+                    .csv_cells();
+            // Numeric placeholders differ from row to row, as real responses do (a drawer
+            // that only objects where the metric varies must see it vary).
+            let n = rows.len() + 1;
+            for ((c, ph), stand_in) in cells.iter_mut().zip(&fill).zip(&outputs) {
+                if *stand_in || c.is_empty() {
+                    *c = match ph {
+                        Some(text) => text.clone(),
+                        None => n.to_string(),
+                    };
+                }
+            }
+            rows.push(cells);
+            for k in 0..count {
+                let mut r = vec![p.to_string()];
+                if with_dir {
+                    r.push(unit.direction.map_or("", |d| d.as_str()).to_string());
+                }
+                r.push(k.to_string());
+                r.push("0".into());
+                samples.push(r);
+            }
+        }
+    }
+    let planned = |name: &str, h: &[String], rows: &[Vec<String>]| -> Result<_> {
+        crate::export::maps::ResultsTable::from_reader(
+            &csv_bytes(h, rows)?[..],
+            Path::new(&format!("{name} (planned)")),
+        )
+    };
+    let t = planned("results.csv", &header, &rows)?;
+    let res = plan_resonance(plan).0;
+    crate::export::maps::check_maps_on(&t, &f.maps, &res)?;
+    let p = if f.bifurcations.is_empty() {
+        None
+    } else {
+        Some(planned(
+            super::poincare::POINCARE_CSV,
+            &super::poincare::header(plan),
+            &samples,
+        )?)
+    };
+    crate::export::maps::views::check_views_on(&t, p.as_ref(), &f.curves, &f.bifurcations, &res)
 }
 
 /// Draws the file's maps from results.csv into `maps_dir` (PNG, SVG and the matrix as CSV).

@@ -180,8 +180,7 @@ pub fn run_sweep(
     let t0 = Instant::now();
     let dir = &opts.out;
     let header = columns(plan);
-    output::check_maps(&plan.file.maps, &header)?;
-    output::check_views(plan, &header)?;
+    output::check_outputs_planned(plan)?;
     let (k, n) = opts.shard;
     let range = plan.shard(k, n)?;
     let chunks = plan.chunks(range.clone());
@@ -198,6 +197,7 @@ pub fn run_sweep(
         rows: range.len() * plan.rows_per_unit(),
         done: vec![],
         complete: false,
+        files: Default::default(),
     };
     let old = output::read_manifest(dir)?;
     match &old {
@@ -280,7 +280,19 @@ fn finished_run(
 ) -> Result<RunSummary> {
     let dir = &opts.out;
     let (k, n) = opts.shard;
-    let results = super::parquet::results_file(dir).expect("checked by the caller");
+    if let Some(problem) = output::final_files_problem(dir, old)? {
+        return Err(Error::input(
+            "--resume",
+            dir.display(),
+            format!(
+                "the complete run's files cannot be trusted: {problem}; rerun it with --force (or into a new directory)"
+            ),
+        ));
+    }
+    let results = match super::parquet::results_file(dir) {
+        Some(r) => r,
+        None => return Err(Error::Other(format!("{}: no results file", dir.display()))),
+    };
     let (rows, diverged) = count_rows(&results)?;
     if rows != old.rows {
         return Err(Error::Other(format!(
@@ -615,10 +627,23 @@ fn finish_run(
             note: None,
         },
     )?;
+    // The digests of the files the run leaves (results.csv only where it stays).
+    let keep: Vec<&str> = output::FINAL_FILES
+        .into_iter()
+        .filter(|n| {
+            if n.ends_with(".parquet") {
+                opts.format.parquet()
+            } else {
+                opts.format.csv() || *n != super::parquet::RESULTS_CSV
+            }
+        })
+        .collect();
+    let files = output::final_digests(dir, &keep)?;
     output::write_manifest(
         dir,
         &Manifest {
             complete: true,
+            files,
             ..manifest
         },
     )?;

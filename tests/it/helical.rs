@@ -713,3 +713,117 @@ fn helical_sweep_gpu_matches_cpu() {
         "only {compared} periodic points compared"
     );
 }
+
+/// ISO 6336-1 Method B K_v of a helical pair (issue 21): ISO/TR 6336-30:2017 Example 1 in all
+/// four speed ranges, against the standard's formulas evaluated here from the example's inputs
+/// (closed-form geometry, the published c′ = 12.37047 N/(mm·µm), eq. 30 m_red): c_γα with the
+/// transverse ε_α (not ε_γ), the line load with cos α_t (not cos α_n), the C_v column by ε_γ.
+/// The code before the fix put N = 1.0 in the subcritical range (its N was 0.797 of ISO's).
+#[test]
+fn iso6336_kv_of_a_helical_pair_in_all_four_speed_ranges() {
+    use gearsweep::model::iso_kv::{Iso6336Spec, IsoPair, SpeedRange};
+    let bore = [40.0, 200.0];
+    let spec = PairSpec {
+        bore_diameter_mm: Some(bore),
+        ..iso_tr_example_1()
+    };
+    let g = PairGeometry::new(&spec).unwrap();
+    let (ka, fpb, ffa, ca) = (1.25, 12.0, 10.0, 30.0);
+    let iso_spec = Iso6336Spec {
+        pitch_deviation_um: Some(fpb),
+        profile_deviation_um: Some(ffa),
+        tip_relief_um: Some(ca),
+        application_factor: Some(ka),
+        ..Iso6336Spec::default()
+    };
+    let iso = IsoPair::new(&iso_spec, &g, &MaterialSpec::default(), None).unwrap();
+
+    // The example, from its inputs alone.
+    let (mn, an, beta, b, aw) = (
+        8.0_f64,
+        20f64.to_radians(),
+        15.8f64.to_radians(),
+        100.0,
+        500.0,
+    );
+    let (z, x) = ([17.0, 103.0], [0.145, 0.0]);
+    let at = (an.tan() / beta.cos()).atan();
+    let mt = mn / beta.cos();
+    let d = [z[0] * mt, z[1] * mt];
+    let db = [d[0] * at.cos(), d[1] * at.cos()];
+    let da = [
+        d[0] + 2.0 * mn * (1.0 + x[0]),
+        d[1] + 2.0 * mn * (1.0 + x[1]),
+    ];
+    let df = [
+        d[0] - 2.0 * mn * (1.4 - x[0]),
+        d[1] - 2.0 * mn * (1.4 - x[1]),
+    ];
+    let awt = ((d[0] + d[1]) / 2.0 * at.cos() / aw).acos();
+    let g_alpha = 0.5 * (da[0] * da[0] - db[0] * db[0]).sqrt()
+        + 0.5 * (da[1] * da[1] - db[1] * db[1]).sqrt()
+        - aw * awt.sin();
+    let eps_a = g_alpha / (PI * mt * at.cos());
+    let eps_b = b * beta.sin() / (PI * mn);
+    let eps_g = eps_a + eps_b;
+    assert!(eps_g > 2.0, "the ε_γ > 2 column: {eps_g}");
+    let c_prime = 12.37047; // ISO/TR 6336-30 Example 1
+    let dm = [(da[0] + df[0]) / 2.0, (da[1] + df[1]) / 2.0];
+    let q = [bore[0] / dm[0], bore[1] / dm[1]];
+    let rho = 7850e-9; // kg/mm³
+    let u = z[1] / z[0];
+    let m_red = PI / 8.0 * (dm[0] / db[0]).powi(2) * dm[0] * dm[0]
+        / (1.0 / ((1.0 - q[0].powi(4)) * rho) + 1.0 / ((1.0 - q[1].powi(4)) * rho * u * u));
+    let (cv1, cv5) = (0.32, 0.47);
+    let cv2 = 0.57 / (eps_g - 0.3);
+    let cv3 = 0.096 / (eps_g - 1.56);
+    let cv4 = (0.57 - 0.05 * eps_g) / (eps_g - 1.44);
+    let cv6 = 0.12 / (eps_g - 1.74);
+    let cv7 = if eps_g <= 2.5 {
+        0.125 * (PI * (eps_g - 2.0)).sin() + 0.875
+    } else {
+        1.0
+    };
+
+    // Two loads: w ≥ 100 N/mm (N_S = 0.85) and w < 100 N/mm (c′ × (w/100)^0.25, lower N_S).
+    for f_bt in [40_000.0, 4_000.0] {
+        let w = f_bt * at.cos() * ka / b;
+        let c1 = if w < 100.0 {
+            c_prime * (w / 100.0).powf(0.25)
+        } else {
+            c_prime
+        };
+        let c_ga = c1 * (0.75 * eps_a + 0.25);
+        let n_e1 = 30000.0 / (PI * z[0]) * (c_ga / m_red).sqrt();
+        let ns = if w >= 100.0 {
+            0.85
+        } else {
+            0.5 + 0.35 * (w / 100.0).sqrt()
+        };
+        let (bp, bf, bk) = (c1 * fpb / w, c1 * ffa / w, (1.0 - c1 * ca / w).abs());
+        let main = cv1 * bp + cv2 * bf + cv4 * bk + 1.0;
+        let sup = cv5 * bp + cv6 * bf + cv7;
+        let n_sub = 0.9 * ns;
+        for (n, range, kv) in [
+            (
+                n_sub,
+                SpeedRange::Subcritical,
+                n_sub * (cv1 * bp + cv2 * bf + cv3 * bk) + 1.0,
+            ),
+            (1.0, SpeedRange::MainResonance, main),
+            (
+                1.3,
+                SpeedRange::Intermediate,
+                sup + (main - sup) * (1.5 - 1.3) / 0.35,
+            ),
+            (2.0, SpeedRange::Supercritical, sup),
+        ] {
+            let got = iso.kv(n * n_e1, f_bt);
+            let what = format!("F_bt {f_bt} N (w {w:.1} N/mm), N {n}: {got:?}");
+            assert_eq!(got.range, range, "{what}");
+            // c′ from the code's q′ against the published 5 digits; ε_α from d_a here.
+            assert!(rel(got.resonance_ratio, n) < 2e-5, "{what}");
+            assert!(rel(got.kv, kv) < 1e-4, "{what}: want K_v {kv}");
+        }
+    }
+}

@@ -11,6 +11,7 @@ mod dynamics;
 mod geometry;
 mod gpu;
 mod hardening2;
+mod hardening3;
 mod helical;
 mod maps;
 mod microgeometry;

@@ -445,9 +445,14 @@ fn merge_refuses_inconsistent_or_incomplete_shard_sets_and_writes_nothing() {
     let bad = root.join("bad-1");
     copy(&good[1], &bad);
     edit(&bad.join("results.csv"), "\n8,", "\n9,");
+    // (Refused by the digest the shard recorded, before its rows are read.)
     check(
         &[good[0].clone(), bad.clone(), good[2].clone()],
-        "point_id 9",
+        "shard 1/3: ",
+    );
+    check(
+        &[good[0].clone(), bad.clone(), good[2].clone()],
+        "results.csv is not the file the run wrote",
     );
     // A row removed.
     let short = root.join("short-1");
@@ -457,7 +462,7 @@ fn merge_refuses_inconsistent_or_incomplete_shard_sets_and_writes_nothing() {
     std::fs::write(short.join("results.csv"), &s[..=cut_at]).unwrap();
     check(
         &[good[0].clone(), short.clone(), good[2].clone()],
-        "rows, expected",
+        "results.csv is not the file the run wrote",
     );
     // Not a shard directory.
     let empty = root.join("empty");

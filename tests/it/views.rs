@@ -275,6 +275,7 @@ fn iso_kv_matches_an_independent_evaluation_in_all_four_ranges() {
     let p = IsoPair {
         z1: 20.0,
         single_stiffness: 14.0,
+        eps_alpha: 1.6,
         eps_gamma: 1.6,
         m_red_kg_per_mm: 0.0125,
         cos_alpha_t: 20f64.to_radians().cos(),

@@ -141,6 +141,63 @@ pub fn draw_maps_from_csv_with(
     Ok(paths)
 }
 
+/// Checks `maps` against `table` as [`draw_maps_from_csv_with`] does, drawing and writing
+/// nothing: distinct file names, and every map buildable. Errors name `output.map[i]`.
+pub fn check_maps_on(table: &ResultsTable, maps: &[MapSpec], resonance: &Resonance) -> Result<()> {
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    for (i, spec) in maps.iter().enumerate() {
+        let stem = spec.file_stem();
+        if let Some(j) = seen.insert(stem.clone(), i) {
+            return Err(Error::input(
+                format!("output.map[{i}].name"),
+                &stem,
+                format!(
+                    "output.map[{j}] writes the same file name; give one of them a distinct `name`"
+                ),
+            ));
+        }
+        MapData::build(table, spec, resonance)
+            .map_err(|e| relabel(e, |rest| format!("output.map[{i}]{rest}")))?;
+    }
+    Ok(())
+}
+
+/// Renames the field of a spec's input error: `map.where`, `curve.x`, `bifurcation.x` or
+/// `map[3].name` becomes `to(rest)` with `rest` what follows the table's name (`.where`,
+/// `.name`, or empty), e.g. `output.curve[1].where` or `--where`. Other errors pass unchanged.
+pub fn relabel(e: Error, to: impl Fn(&str) -> String) -> Error {
+    match e {
+        Error::Input { field, value, rule } => {
+            let rest = ["map", "curve", "bifurcation"]
+                .iter()
+                .find_map(|t| field.strip_prefix(t))
+                .filter(|r| r.is_empty() || r.starts_with('.') || r.starts_with('['));
+            let field = match rest {
+                Some(r) => {
+                    let r = if r.starts_with('[') {
+                        r.find(']').map_or("", |k| &r[k + 1..])
+                    } else {
+                        r
+                    };
+                    to(r)
+                }
+                None => field,
+            };
+            Error::Input { field, value, rule }
+        }
+        e => e,
+    }
+}
+
+/// [`relabel`] for a command's options: `map.where` → `--where`, `curve.x` → `--x`, `map` →
+/// `--metric`.
+pub fn relabel_cli(e: Error) -> Error {
+    relabel(e, |rest| match rest.strip_prefix('.') {
+        Some(opt) => format!("--{}", opt.replace('_', "-")),
+        None => "--metric".to_string(),
+    })
+}
+
 /// Draws one map to `out`: a PNG or SVG picture, or the matrix as CSV (first column the y values,
 /// header the x values, cells the metric, empty where missing), chosen by the extension. The file
 /// is written atomically; on any error nothing is written. Returns notes for the user: which

@@ -824,6 +824,50 @@ pub fn draw_curves_with(
     write_all(&data, out_dir)
 }
 
+/// Checks curves and bifurcation diagrams against `t` (results.csv) and `p` (poincare.csv) as
+/// [`draw_curves_with`] and [`draw_bifurcations`] do, drawing and writing nothing: distinct
+/// file names (they share one directory) and every view buildable. Errors name
+/// `output.curve[i]` / `output.bifurcation[i]`.
+pub fn check_views_on(
+    t: &ResultsTable,
+    p: Option<&ResultsTable>,
+    curves: &[CurveSpec],
+    bifurcations: &[BifurcationSpec],
+    res: &Resonance,
+) -> Result<()> {
+    let mut seen: std::collections::HashMap<String, String> = Default::default();
+    let stems = curves
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (format!("output.curve[{i}]"), c.file_stem()))
+        .chain(
+            bifurcations
+                .iter()
+                .enumerate()
+                .map(|(i, b)| (format!("output.bifurcation[{i}]"), b.file_stem())),
+        );
+    for (table, stem) in stems {
+        if let Some(other) = seen.insert(stem.clone(), table.clone()) {
+            return Err(Error::input(
+                format!("{table}.name"),
+                &stem,
+                format!("{other} writes the same file name in curves/; give one of them a distinct `name`"),
+            ));
+        }
+    }
+    for (i, c) in curves.iter().enumerate() {
+        ViewData::curve_with(t, c, res)
+            .map_err(|e| super::relabel(e, |rest| format!("output.curve[{i}]{rest}")))?;
+    }
+    if let Some(p) = p {
+        for (i, b) in bifurcations.iter().enumerate() {
+            ViewData::bifurcation(t, p, b)
+                .map_err(|e| super::relabel(e, |rest| format!("output.bifurcation[{i}]{rest}")))?;
+        }
+    }
+    Ok(())
+}
+
 /// Draws `specs` from `DIR/results.csv` and `DIR/poincare.csv` into `out_dir`.
 pub fn draw_bifurcations(
     dir: &Path,
