@@ -110,7 +110,7 @@ printf 'mesh_phase,position_mm,pair1_n_per_um\n0,,200\n0.5,,-3\n' >"$W/kneg.csv"
 ct "row 2" "[stiffness]\nmodel = \"table\"\ntable = \"$W/kneg.csv\""
 ct excitation.ste_table '[excitation]\nste_table = "/nonexistent.csv"'
 ct unknown '[bogus]\nx = 1'
-ct unknown '[operating]\nbogus = 1'
+ct unknown '[integration]\nbogus = 1'
 ct system '[system]\nbogus = 1'
 ct material '[material]\nyoungs_modulus_gpa = "steel"'
 
@@ -137,7 +137,7 @@ trial --set - -- "$BIN" simulate "$FIG06" --set bogus=1
 trial --set - -- "$BIN" simulate "$FIG06" --set 'operating.load_n_per_mm'
 trial --backend - -- "$BIN" simulate "$FIG06" --backend tpu
 trial --set - -- "$BIN" modes "$FIG06" --set system.bogus=1
-trial --out "$W/sim" -- "$BIN" simulate "$FIG06" --out "$W/sim" --every 0
+trial --every "$W/sim" -- "$BIN" simulate "$FIG06" --out "$W/sim" --every 0
 
 # Sweeps: a run to read, then bad options and files.
 RUN="$W/run"; "$BIN" sweep "$SMALL" --backend cpu --out "$RUN" >/dev/null 2>&1
@@ -198,7 +198,8 @@ trial --y "$O.csv" -- "$BIN" map "$R" --x speed_ratio --y bogus --metric dte_pp_
 trial --where "$O.csv" -- "$BIN" map "$R" --x speed_ratio --y backlash_um --metric dte_pp_um --out "$O.csv"
 trial --reduce "$O.csv" -- "$BIN" map "$R" --x speed_ratio --y backlash_um --metric regime --reduce max --out "$O.csv"
 trial DIR "$O.csv" -- "$BIN" bifurcation /nonexistent --x speed_ratio --out "$O.csv"
-trial DIR "$O.csv" -- "$BIN" bifurcation "$RUN" --x speed_ratio --out "$O.csv"
+cp -r "$RUN" "$W/nopc"; rm -f "$W/nopc/poincare.csv"
+trial DIR "$O.csv" -- "$BIN" bifurcation "$W/nopc" --x speed_ratio --out "$O.csv"
 
 # merge: shards to tamper with.
 PC="$W/pc.toml"
@@ -231,7 +232,7 @@ tamper() { local want=$1 src=$2 cmd=$3; local b="$W/bad$T"; rm -rf "$b"; cp -r "
   local first=$W/sh0; [ "$src" = pq1 ] && first=$W/pq0
   trial "$want" "$W/m$T" -- "$BIN" merge "$first" "$b" --out "$W/m$T"; }
 tamper "shard 1/2" sh1 "sed -i '2s/,\([0-9]\)\([0-9]*\)\.\([0-9]\)/,\1\2.\3\3/' results.csv"
-tamper "shard 1/2" sh1 "sed -i '2s/no_impact/single_sided/;2s/double_sided/no_impact/' results.csv"
+tamper "shard 1/2" sh1 "sed -i '2{s/single_sided/no_impact/;t;s/no_impact/single_sided/;t;s/double_sided/no_impact/}' results.csv"
 tamper "shard 1/2" sh1 "sed -i '3s/\$/1/' poincare.csv"
 tamper "poincare.csv" sh1 "rm poincare.csv"
 tamper "shard 1/2" sh1 "sed -i '\$d' results.csv"
