@@ -2,7 +2,8 @@
 //! (Atanasiu's model), integrated by RK4 on the CPU (f64 reference) or on a GPU (WGSL, f32)
 //! over whole design spaces.
 //!
-//! Layers: [`geometry`] → [`stiffness`] → [`model`] → [`integrators`] → [`sweep`] → [`export`];
+//! Layers: [`geometry`] → [`stiffness`] → [`model`] → [`integrators`] → [`sweep`] → [`export`] →
+//! [`analysis`];
 //! the command line lives in the binary (`src/main.rs`, `src/cli/`), which alone uses anyhow.
 //! See `docs/architecture.md`.
 #![warn(missing_docs)]
@@ -14,6 +15,7 @@ pub mod geometry;
 pub mod integrators;
 pub mod io;
 pub mod model;
+pub mod analysis;
 pub mod report;
 pub mod stiffness;
 pub mod sweep;

@@ -27,6 +27,13 @@ fn outputs(cli: &Cli) -> Vec<PathBuf> {
         Command::Bifurcation(a) => vec![a.out.clone()],
         Command::Simulate(a) => a.out.iter().cloned().collect(),
         Command::Stiffness(a) => a.table.iter().chain(&a.plot).cloned().collect(),
+        // The figures written beside the run's results.
+        Command::Stats(a) => ["png", "svg"]
+            .map(|e| a.dir.join(format!("stats_{}.{e}", a.metric)))
+            .to_vec(),
+        Command::Sensitivity(a) => ["png", "svg"]
+            .map(|e| a.dir.join(format!("sensitivity_{}.{e}", a.metric)))
+            .to_vec(),
         Command::Bench(_) | Command::Devices(_) | Command::Modes(_) => vec![],
     }
 }

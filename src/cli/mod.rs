@@ -10,6 +10,7 @@ pub mod map;
 pub mod merge;
 pub mod modes;
 pub mod simulate;
+pub mod stats;
 pub mod stiffness;
 pub mod sweep;
 
@@ -45,6 +46,10 @@ pub enum Command {
     Modes(modes::Args),
     /// Merge the output directories of a sharded sweep into one results.csv, run.json and maps.
     Merge(merge::Args),
+    /// Distribution of a metric over a sweep (n, mean, sd, quantiles, P(M > X)), optionally per grid axis value.
+    Stats(stats::Args),
+    /// Sobol sensitivity indices (first order, total) of a saltelli sweep's sampled keys.
+    Sensitivity(stats::SensArgs),
 }
 
 /// How a command that ran to its end finished.
@@ -76,5 +81,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Bifurcation(a) => done(curve::run_bifurcation(a)),
         Command::Merge(a) => done(merge::run(a)),
         Command::Modes(a) => done(modes::run(a)),
+        Command::Stats(a) => done(stats::run(a)),
+        Command::Sensitivity(a) => done(stats::run_sensitivity(a)),
     }
 }

@@ -5,4 +5,5 @@ pub mod dte_plot;
 pub mod figure;
 pub mod maps;
 pub mod spectrum_plot;
+pub mod stats_plot;
 pub mod stiffness_plot;

@@ -88,9 +88,18 @@ pub const POINCARE_DTE: ColumnInfo = ColumnInfo {
     doc: "x_d at the start of a mesh cycle of the record window (poincare.csv)",
 };
 
+/// `sample_id`: the index of a point's sample in a sampled design (`method` other than grid).
+pub const SAMPLE_ID: ColumnInfo = ColumnInfo {
+    name: "sample_id",
+    label: "sample",
+    kind: ColumnKind::Integer,
+    doc: "the index of the point's sample in the sampled design (saltelli: A rows 0..N, B rows N..2N, then AB_1 … AB_k)",
+};
+
 /// The run's own columns (neither a swept key nor a metric), those of poincare.csv included.
-pub const RUN_COLUMNS: [ColumnInfo; 8] = [
+pub const RUN_COLUMNS: [ColumnInfo; 9] = [
     POINT_ID,
+    SAMPLE_ID,
     DIRECTION,
     START_DTE,
     START_VELOCITY,
@@ -247,6 +256,7 @@ impl ResultRow {
                 }
                 // The lane's own value (what it integrated).
                 Role::Lane(field) => inputs.push(Cell::Num(field.get(&op))),
+                Role::Sample => inputs.push(Cell::Int(v.num() as u64)),
                 Role::Structural | Role::PairFile => {
                     if a.columns.len() == 1 && written_as_metric(&a.columns[0]) {
                         // natural_frequency_hz: the exact input value, in the metric column.

@@ -22,6 +22,8 @@ pub enum Role {
     Structural,
     /// `pair = ["a.toml", "b.toml"]`: a list of pair files (structural).
     PairFile,
+    /// The `sample_id` axis of a sampled design (the index of the sample; no input).
+    Sample,
 }
 
 /// The three ways to give the speed.
@@ -653,7 +655,7 @@ pub fn input_column(name: &str) -> Option<&'static ColumnInfo> {
 }
 
 /// Keys of `[sweep]` that are settings, not axes.
-pub const SETTINGS: &[&str] = &["continuation", "chunk_lanes"];
+pub const SETTINGS: &[&str] = &["continuation", "chunk_lanes", "method", "samples", "seed"];
 
 /// The registry entries a written key can mean (before looking at the values).
 fn candidates(written: &str) -> Vec<&'static KeyInfo> {

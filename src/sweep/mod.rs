@@ -15,6 +15,7 @@ pub mod parquet;
 pub mod plan;
 pub mod poincare;
 pub mod run;
+pub mod sampling;
 pub mod shard;
 pub mod spec;
 

@@ -198,8 +198,8 @@ impl Plan {
         let (axes, structural) = grid_order(&file.axes);
         let speed_axis = axes.iter().position(|a| matches!(a.role, Role::Speed(_)));
         let speeds = speed_axis.map_or(1, |i| axes[i].values.len());
-        let lane_points: usize = axes[structural..].iter().map(|a| a.values.len()).product();
-        let combos_n: usize = axes[..structural].iter().map(|a| a.values.len()).product();
+        let lane_points: usize = dims(&axes[structural..]).iter().product();
+        let combos_n: usize = dims(&axes[..structural]).iter().product();
         let points = lane_points
             .checked_mul(combos_n)
             .filter(|p| *p <= 1usize << 40)
@@ -210,7 +210,7 @@ impl Plan {
         // 2. Every combination.
         let (mut combos, docs, stiffness_ids) = resolver.combos(combos_n)?;
         // 3. Lane values against the operating rules.
-        check_lane_values(&axes[structural..], &combos[0].base)?;
+        check_lane_values(&axes, &combos[0].base)?;
         // 4. The schedule.
         let (schedule, warnings) = resolve_schedule(&file, &axes, structural, &combos)?;
         // 5. Node tables, one per distinct pair.
@@ -381,14 +381,22 @@ impl Plan {
 /// order within a group) — and the number of structural axes (a prefix).
 fn grid_order(file_axes: &[Axis]) -> (Vec<Axis>, usize) {
     let mut axes = file_axes.to_vec();
+    // The sampled keys are one zipped dimension: among the structural axes (after them) when
+    // one of them is structural, else after the lane axes (before the speed, so that each
+    // sample runs at every speed and a continuation line is one sample's speeds).
+    let sampled_structural = axes
+        .iter()
+        .any(|a| a.sampled && matches!(a.role, Role::Structural | Role::PairFile));
     let rank = |a: &Axis| match a.role {
+        _ if a.sampled && sampled_structural => 3,
+        _ if a.sampled => 5,
         Role::PairFile => 0,
-        Role::Structural => 1,
-        Role::Lane(_) => 2,
-        Role::Speed(_) => 3,
+        Role::Structural => 2,
+        Role::Lane(_) | Role::Sample => 4,
+        Role::Speed(_) => 6,
     };
     axes.sort_by_key(rank);
-    let structural = axes.iter().filter(|a| rank(a) < 2).count();
+    let structural = axes.iter().filter(|a| rank(a) < 4).count();
     (axes, structural)
 }
 
@@ -414,6 +422,8 @@ struct Resolver<'a> {
     /// shared by every profile.
     modification_axes: bool,
     pair_cache: std::cell::RefCell<std::collections::HashMap<String, (PairModel, usize)>>,
+    /// Pair models by case document (no relief axes).
+    model_cache: std::cell::RefCell<std::collections::HashMap<String, PairModel>>,
 }
 
 impl<'a> Resolver<'a> {
@@ -437,6 +447,7 @@ impl<'a> Resolver<'a> {
                 .iter()
                 .any(|a| a.path.starts_with("modification.")),
             pair_cache: Default::default(),
+            model_cache: Default::default(),
         }
     }
 
@@ -461,7 +472,7 @@ impl<'a> Resolver<'a> {
             inline_pair(&mut doc, &self.file.path)?;
         }
         for (a, &i) in axes.iter().zip(index) {
-            if a.role != Role::PairFile {
+            if matches!(a.role, Role::Structural) {
                 set_path(&mut doc, a.path, a.values[i].to_toml(a.kind))?;
             }
         }
@@ -481,7 +492,14 @@ impl<'a> Resolver<'a> {
     /// The pair model of a case document (shared between relief profiles).
     fn pair_model(&self, doc: toml::Value, case: &CaseFile) -> Result<(PairModel, usize)> {
         if !self.modification_axes {
-            return Ok((PairModel::from_case(case)?, usize::MAX));
+            // Sampled structural keys resolve many combinations to few distinct documents.
+            let key = toml::to_string(&doc).unwrap_or_default();
+            if let Some(p) = self.model_cache.borrow().get(&key) {
+                return Ok((p.clone(), usize::MAX));
+            }
+            let p = PairModel::from_case(case)?;
+            self.model_cache.borrow_mut().insert(key, p.clone());
+            return Ok((p, usize::MAX));
         }
         let mut rest = doc;
         if let Some(t) = rest.as_table_mut() {
@@ -529,6 +547,10 @@ impl<'a> Resolver<'a> {
         for a in &axes[self.structural..] {
             apply_lane(&mut base, a, &a.values[0]);
         }
+        // Sampled lane keys of a structural sample dimension: the combination's sample.
+        for (a, &i) in axes[..self.structural].iter().zip(index) {
+            apply_lane(&mut base, a, &a.values[i]);
+        }
         // A lane axis's first value breaks a rule: name the sweep key.
         base.validate().map_err(|e| self.name_the_key(e))?;
         // The document names pair files by path only: hash what they resolved to (the pair,
@@ -555,6 +577,9 @@ impl<'a> Resolver<'a> {
         let first = vec![0usize; self.structural];
         self.resolve(&first).map_err(|e| self.name_the_key(e))?;
         for (ai, a) in self.structural_axes().iter().enumerate() {
+            if !matches!(a.role, Role::Structural | Role::PairFile) {
+                continue; // sampled lane keys: checked with the lane values
+            }
             for vi in 1..a.values.len() {
                 let mut idx = first.clone();
                 idx[ai] = vi;
@@ -642,7 +667,8 @@ fn resolve_schedule(
     let mut min_ratio = f64::INFINITY;
     let mut slowest = 0.0f64;
     let mut undamped = false;
-    let damping = axes[structural..]
+    let _ = structural;
+    let damping = axes
         .iter()
         .find(|a| a.role == Role::Lane(crate::sweep::keys::LaneField::Damping));
     for c in combos {
@@ -766,13 +792,33 @@ impl SweepFile {
     }
 }
 
-/// Mixed-radix decode of `i` over `axes` (last axis fastest).
+/// The grid dimensions of `axes`: one per axis, except that a run of consecutive sampled
+/// (zipped) axes is one dimension, indexed by the sample.
+fn dims(axes: &[Axis]) -> Vec<usize> {
+    let mut out = Vec::new();
+    for (k, a) in axes.iter().enumerate() {
+        if !(a.sampled && k > 0 && axes[k - 1].sampled) {
+            out.push(a.values.len());
+        }
+    }
+    out
+}
+
+/// Mixed-radix decode of `i` over `axes` (last axis fastest); the zipped axes of a sampled
+/// design share one digit.
 fn decode(mut i: usize, axes: &[Axis]) -> Vec<usize> {
     let mut out = vec![0; axes.len()];
-    for (k, a) in axes.iter().enumerate().rev() {
-        let n = a.values.len();
-        out[k] = i % n;
+    let mut k = axes.len();
+    while k > 0 {
+        // The run of zipped axes ending at k - 1 (one axis when not sampled).
+        let mut start = k - 1;
+        while axes[start].sampled && start > 0 && axes[start - 1].sampled {
+            start -= 1;
+        }
+        let n = axes[k - 1].values.len();
+        out[start..k].fill(i % n);
         i /= n;
+        k = start;
     }
     out
 }
@@ -783,7 +829,7 @@ fn apply_lane(p: &mut OperatingPoint, a: &Axis, v: &AxisValue) {
     match a.role {
         Role::Speed(kind) => p.speed = kind.speed(x),
         Role::Lane(field) => field.set(p, x),
-        Role::Structural | Role::PairFile => {}
+        Role::Structural | Role::PairFile | Role::Sample => {}
     }
 }
 

@@ -137,6 +137,9 @@ struct SweepJson<'a> {
     continuation: Continuation,
     chunk_lanes: usize,
     maps: Vec<serde_json::Value>,
+    /// The sampled design (method, samples, seed, keys), when there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    design: Option<&'a super::sampling::DesignInfo>,
 }
 
 #[derive(Debug, serde::Serialize)]
@@ -699,6 +702,7 @@ fn write_run_json(dir: &Path, plan: &Plan, opts: &RunOptions, parts: RunJsonPart
             continuation: plan.continuation,
             chunk_lanes: plan.chunk_lanes,
             maps: maps_json(plan),
+            design: plan.file.design.as_ref(),
         },
         backend: &backend,
         engine: &engine_note,

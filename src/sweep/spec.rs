@@ -32,7 +32,12 @@ use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
 pub use super::keys::*;
+use super::sampling::{
+    is_distribution, parse_distribution, unit_design, DesignInfo, Distribution, Method,
+    SampledKeyInfo, DEFAULT_SEED,
+};
 use crate::model::columns::ColumnInfo;
+use super::columns::SAMPLE_ID;
 
 /// Continuation along the speed axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
@@ -126,8 +131,13 @@ pub struct Axis {
     #[serde(skip)]
     /// The key's value type.
     pub kind: ValueKind,
-    /// The values, in grid order (the speed axis is sorted ascending).
+    /// The values, in grid order (the speed axis is sorted ascending); for a sampled key the
+    /// value of each sample, in sample order.
     pub values: Vec<AxisValue>,
+    /// A sampled key (or the `sample_id` axis) of a sampled design: the sampled axes are
+    /// zipped, one grid dimension indexed by the sample (see [`super::sampling`]).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub sampled: bool,
 }
 
 /// A `[[output.map]]` table is a [`crate::export::maps::MapSpec`]: one heatmap of `metric`
@@ -157,6 +167,8 @@ pub struct SweepFile {
     pub input_sha256: String,
     /// The `--set` overrides applied.
     pub sets: Vec<String>,
+    /// The sampled design (`method` other than `grid`), when there is one.
+    pub design: Option<DesignInfo>,
 }
 
 fn bad(key: &str, value: impl std::fmt::Display, rule: impl Into<String>) -> Error {
@@ -173,7 +185,9 @@ fn flatten(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Value)>) 
             format!("{prefix}.{k}")
         };
         match v {
-            toml::Value::Table(inner) if !is_range(inner) => flatten(&key, inner, out),
+            toml::Value::Table(inner) if !is_range(inner) && !is_distribution(inner) => {
+                flatten(&key, inner, out)
+            }
             _ => out.push((key, v.clone())),
         }
     }
@@ -345,6 +359,7 @@ fn parse_axis(written: &str, v: &toml::Value) -> Result<Axis> {
         role: info.role,
         kind: info.kind,
         values,
+        sampled: false,
     };
     if matches!(axis.role, Role::Speed(_)) {
         axis.values.sort_by(|a, b| a.num().total_cmp(&b.num()));
@@ -416,8 +431,41 @@ impl SweepFile {
         let mut flat = Vec::new();
         flatten("", &sweep, &mut flat);
         let mut axes: Vec<Axis> = Vec::new();
+        let mut method = None;
+        let mut samples = None;
+        let mut seed = None;
+        let mut sampled: Vec<(String, toml::Table)> = Vec::new();
         for (k, v) in flat {
             match k.as_str() {
+                "method" => {
+                    method = Some(v.as_str().and_then(Method::parse).ok_or_else(|| {
+                        bad(
+                            "method",
+                            &v,
+                            "must be \"grid\", \"random\", \"sobol\", \"lhs\" or \"saltelli\"",
+                        )
+                    })?);
+                }
+                "samples" => {
+                    let n = v
+                        .as_integer()
+                        .filter(|n| (1..=1 << 40).contains(n))
+                        .ok_or_else(|| bad("samples", &v, "must be an integer >= 1"))?;
+                    samples = Some(n as usize);
+                }
+                "seed" => {
+                    let n = v
+                        .as_integer()
+                        .filter(|n| *n >= 0)
+                        .ok_or_else(|| bad("seed", &v, "must be an integer >= 0"))?;
+                    seed = Some(n as u64);
+                }
+                _ if matches!(&v, toml::Value::Table(t) if is_distribution(t)) => {
+                    let toml::Value::Table(t) = v else {
+                        unreachable!()
+                    };
+                    sampled.push((k, t));
+                }
                 "continuation" => {
                     continuation = match v.as_str() {
                         Some("none") => Continuation::None,
@@ -468,6 +516,7 @@ impl SweepFile {
                 }
             }
         }
+        let design = build_design(method, samples, seed, sampled, &mut axes)?;
         if axes.is_empty() {
             return Err(Error::input("sweep", "{}", "name at least one axis"));
         }
@@ -494,8 +543,128 @@ impl SweepFile {
             maps,
             input_sha256: String::new(),
             sets: vec![],
+            design,
         })
     }
+}
+
+/// The sampled design of a `[sweep]` table: checks the settings against the sampled keys and
+/// appends the zipped axes (`sample_id`, then one per sampled key) to `axes`.
+fn build_design(
+    method: Option<Method>,
+    samples: Option<usize>,
+    seed: Option<u64>,
+    sampled: Vec<(String, toml::Table)>,
+    axes: &mut Vec<Axis>,
+) -> Result<Option<DesignInfo>> {
+    let method = method.unwrap_or_default();
+    if method == Method::Grid {
+        if let Some((k, t)) = sampled.first() {
+            return Err(bad(
+                k,
+                toml::Value::Table(t.clone()),
+                "a distribution needs a sampled design: set sweep.method = \"random\", \"sobol\", \"lhs\" or \"saltelli\" and sweep.samples",
+            ));
+        }
+        if let Some(n) = samples {
+            return Err(bad("samples", n, "needs a sampled design (sweep.method other than \"grid\")"));
+        }
+        if let Some(s) = seed {
+            return Err(bad("seed", s, "needs a sampled design (sweep.method other than \"grid\")"));
+        }
+        return Ok(None);
+    }
+    let name = format!("{method:?}").to_lowercase();
+    let n = samples.ok_or_else(|| {
+        bad("samples", "(missing)", format!("method = \"{name}\" needs samples = N"))
+    })?;
+    if sampled.is_empty() {
+        return Err(bad(
+            "method",
+            &name,
+            "a sampled design needs at least one sampled key, e.g. backlash_um = { nominal = 40, tol = 10 }",
+        ));
+    }
+    let seed = seed.unwrap_or(DEFAULT_SEED);
+    let k = sampled.len();
+    let unit = unit_design(method, n, k, seed)?;
+    let mut keys = Vec::with_capacity(k);
+    let mut new_axes = vec![Axis {
+        written: SAMPLE_ID.name.into(),
+        path: SAMPLE_ID.name,
+        columns: std::slice::from_ref(&SAMPLE_ID),
+        role: Role::Sample,
+        kind: ValueKind::Number,
+        values: (0..unit.rows).map(|r| AxisValue::Num(r as f64)).collect(),
+        sampled: true,
+    }];
+    for (j, (written, t)) in sampled.into_iter().enumerate() {
+        let (dist, choices) = parse_distribution(&written, &t)?;
+        let whole = toml::Value::Table(t.clone());
+        // The value type decides a `[pinion, wheel]` key: resolve with a value of the form.
+        let probe = match choices.first() {
+            Some(c) => toml::Value::Array(vec![c.clone()]),
+            None => toml::Value::Float(0.0),
+        };
+        let info = resolve_key(&written, &probe)?;
+        if matches!(info.role, Role::Speed(_)) {
+            return Err(bad(
+                &written,
+                &whole,
+                "the speed stays a grid axis (a list or a range): each sample runs at every speed",
+            ));
+        }
+        let choice_values: Vec<AxisValue> = choices
+            .iter()
+            .map(|c| parse_value(&written, info, c))
+            .collect::<Result<_>>()?;
+        if info.kind != ValueKind::Number && !matches!(dist, Distribution::Choice { .. }) {
+            return Err(bad(
+                &written,
+                &whole,
+                "this key takes [pinion, wheel] pairs or file paths: sample it with { choice = [...] }",
+            ));
+        }
+        let values = (0..unit.rows)
+            .map(|r| {
+                let x = dist.at(unit.get(r, j));
+                match dist {
+                    Distribution::Choice { .. } => choice_values[x as usize].clone(),
+                    _ => AxisValue::Num(x),
+                }
+            })
+            .collect();
+        let axis = Axis {
+            written: written.clone(),
+            path: info.path,
+            columns: info.columns,
+            role: info.role,
+            kind: info.kind,
+            values,
+            sampled: true,
+        };
+        if let Some(prev) = axes
+            .iter()
+            .chain(&new_axes)
+            .find(|a| a.path == axis.path || overlaps(a.path, axis.path))
+        {
+            return Err(bad(&written, &whole, format!("names the same input as `{}`", prev.written)));
+        }
+        keys.push(SampledKeyInfo {
+            key: written,
+            columns: info.columns.iter().map(|c| c.name.to_string()).collect(),
+            distribution: dist,
+        });
+        new_axes.push(axis);
+    }
+    axes.extend(new_axes);
+    Ok(Some(DesignInfo {
+        method,
+        samples: n,
+        seed,
+        rows: unit.rows,
+        keys,
+    }))
 }
 
 /// `pair.profile_shift` and `pair.profile_shift[0]` set the same input.

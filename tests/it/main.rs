@@ -16,6 +16,7 @@ mod maps;
 mod microgeometry;
 mod parquet;
 mod run_dir;
+mod sampling;
 mod shard_merge;
 mod stiffness;
 mod sweep;

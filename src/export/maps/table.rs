@@ -123,7 +123,7 @@ impl ResultsTable {
     }
 
     /// The index of the column `name`.
-    pub(super) fn index(&self, name: &str) -> Option<usize> {
+    pub fn index(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)
     }
 
@@ -148,7 +148,7 @@ impl ResultsTable {
     }
 
     /// The number at (`col`, `row`) (NaN for an empty cell), or `None` for a text column.
-    pub(super) fn num(&self, col: usize, row: usize) -> Option<f64> {
+    pub fn num(&self, col: usize, row: usize) -> Option<f64> {
         match &self.cols[col] {
             ColumnData::Num(v) => Some(v[row]),
             ColumnData::Text { .. } => None,
@@ -156,14 +156,15 @@ impl ResultsTable {
     }
 
     /// The cell as text (numbers as [`fmt_num`] writes them).
-    pub(super) fn text(&self, col: usize, row: usize) -> String {
+    pub fn text(&self, col: usize, row: usize) -> String {
         match &self.cols[col] {
             ColumnData::Num(v) => fmt_num(v[row]),
             ColumnData::Text { dict, codes } => dict[codes[row] as usize].clone(),
         }
     }
 
-    pub(super) fn is_numeric(&self, col: usize) -> bool {
+    /// Whether column `col` holds numbers (every non-empty cell parses as one).
+    pub fn is_numeric(&self, col: usize) -> bool {
         matches!(self.cols[col], ColumnData::Num(_))
     }
 
