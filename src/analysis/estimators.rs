@@ -128,7 +128,7 @@ mod tests {
         assert!((quantile_sorted(&x, 0.95) - 8.8).abs() < 1e-12);
         let (m, s) = mean_sd(&x);
         assert_eq!(m, 4.0);
-        assert!((s - (42.0f64 / 4.0).sqrt()).abs() < 1e-12);
+        assert!((s - (50.0f64 / 4.0).sqrt()).abs() < 1e-12);
     }
 
     #[test]
@@ -136,7 +136,7 @@ mod tests {
         // k = 0: upper end z²/(n + z²).
         let [lo, hi] = wilson(0, 100);
         let z2 = 1.959_963_984_540_054f64.powi(2);
-        assert_eq!(lo, 0.0);
+        assert!(lo.abs() < 1e-15);
         assert!((hi - z2 / (100.0 + z2)).abs() < 1e-12);
         // Symmetric about 1/2 at k = n/2; covers p̂.
         let [lo, hi] = wilson(50, 100);

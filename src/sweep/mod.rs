@@ -14,6 +14,7 @@ pub mod output;
 pub mod parquet;
 pub mod plan;
 pub mod poincare;
+pub mod refine;
 pub mod run;
 pub mod sampling;
 pub mod shard;

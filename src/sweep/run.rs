@@ -180,6 +180,9 @@ pub fn run_sweep(
     opts: &RunOptions,
     plan_s: f64,
 ) -> Result<RunSummary> {
+    if let Some(spec) = &plan.file.refine {
+        return super::refine::run(plan, engine, opts, plan_s, spec);
+    }
     let t0 = Instant::now();
     let dir = &opts.out;
     let header = columns(plan);

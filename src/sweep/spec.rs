@@ -169,6 +169,8 @@ pub struct SweepFile {
     pub sets: Vec<String>,
     /// The sampled design (`method` other than `grid`), when there is one.
     pub design: Option<DesignInfo>,
+    /// Adaptive refinement of a map (`[sweep.refine]`), when asked.
+    pub refine: Option<super::refine::RefineSpec>,
 }
 
 fn bad(key: &str, value: impl std::fmt::Display, rule: impl Into<String>) -> Error {
@@ -422,10 +424,15 @@ impl SweepFile {
             )
         })?;
         let output = table.remove("output");
-        let sweep = match sweep {
+        let mut sweep = match sweep {
             toml::Value::Table(t) => t,
             other => return Err(Error::input("sweep", other, "must be a table")),
         };
+        let refine = sweep
+            .remove("refine")
+            .map(|v| super::refine::parse(&v))
+            .transpose()?;
+        let mut raw: Vec<(String, toml::Value)> = Vec::new();
         let mut continuation = Continuation::None;
         let mut chunk_lanes = None;
         let mut flat = Vec::new();
@@ -490,6 +497,7 @@ impl SweepFile {
                 }
                 _ => {
                     let axis = parse_axis(&k, &v)?;
+                    raw.push((k.clone(), v.clone()));
                     if let Some(prev) = axes
                         .iter()
                         .find(|a| a.path == axis.path || overlaps(a.path, axis.path))
@@ -517,6 +525,10 @@ impl SweepFile {
             }
         }
         let design = build_design(method, samples, seed, sampled, &mut axes)?;
+        let refine = match refine {
+            None => None,
+            Some((spec, levels)) => Some(refine_axes(spec, levels, &raw, &mut axes, continuation, design.is_some())?),
+        };
         if axes.is_empty() {
             return Err(Error::input("sweep", "{}", "name at least one axis"));
         }
@@ -544,8 +556,60 @@ impl SweepFile {
             input_sha256: String::new(),
             sets: vec![],
             design,
+            refine,
         })
     }
+}
+
+/// Checks `[sweep.refine]` against the axes and replaces the two refined axes by their finest
+/// grids ((steps − 1) · 2^levels + 1 values of the same range, so the coarse values are among them).
+fn refine_axes(
+    mut spec: super::refine::RefineSpec,
+    levels: u32,
+    raw: &[(String, toml::Value)],
+    axes: &mut [Axis],
+    continuation: Continuation,
+    sampled: bool,
+) -> Result<super::refine::RefineSpec> {
+    let rb = |k: &str, v: &dyn std::fmt::Display, r: String| Error::input(format!("sweep.refine.{k}"), v, r);
+    if sampled {
+        return Err(rb("axes", &spec.axes.join(", "), "a refined map needs method = \"grid\"".into()));
+    }
+    for (n, name) in spec.axes.clone().iter().enumerate() {
+        let Some(pos) = axes.iter().position(|a| a.written == *name || a.path == name) else {
+            return Err(rb("axes", name, format!("is not an axis of [sweep] (axes: {})", axes.iter().map(|a| a.written.as_str()).collect::<Vec<_>>().join(", "))));
+        };
+        let a = &axes[pos];
+        if continuation != Continuation::None {
+            return Err(rb(
+                "axes",
+                name,
+                if matches!(a.role, Role::Speed(_)) {
+                    format!("`{}` is the continuation axis (continuation = \"{}\"): a refined map evaluates new points between old ones, not along a march; set continuation = \"none\"", a.written, format!("{continuation:?}").to_lowercase())
+                } else {
+                    format!("a refined map evaluates single points: continuation = \"{}\" is not supported with [sweep.refine]; set continuation = \"none\"", format!("{continuation:?}").to_lowercase())
+                },
+            ));
+        }
+        let v = raw.iter().find(|(k, _)| *k == a.written).map(|(_, v)| v.clone());
+        let Some(toml::Value::Table(mut t)) = v else {
+            return Err(rb("axes", name, format!("`{}` must be a range {{ from, to, steps }} (the coarse grid) to be refined", a.written)));
+        };
+        let steps = t.get("steps").and_then(|s| s.as_integer()).unwrap_or(1);
+        if steps < 2 {
+            return Err(rb("axes", name, "a refined axis needs steps >= 2".into()));
+        }
+        let fine = (steps - 1) * (1i64 << levels) + 1;
+        if fine > 1_000_000 {
+            return Err(rb("levels", &levels, format!("the finest grid of `{name}` would have {fine} values (> 1e6)")));
+        }
+        t.insert("steps".into(), toml::Value::Integer(fine));
+        let written = a.written.clone();
+        axes[pos] = parse_axis(&written, &toml::Value::Table(t))?;
+        spec.axes[n] = written;
+        spec.coarse_steps[n] = steps as usize;
+    }
+    Ok(spec)
 }
 
 /// The sampled design of a `[sweep]` table: checks the settings against the sampled keys and
