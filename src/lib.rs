@@ -8,6 +8,7 @@
 //! See `docs/architecture.md`.
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod bench;
 pub mod error;
 pub mod export;
@@ -15,7 +16,6 @@ pub mod geometry;
 pub mod integrators;
 pub mod io;
 pub mod model;
-pub mod analysis;
 pub mod report;
 pub mod stiffness;
 pub mod sweep;

@@ -22,7 +22,8 @@ from typing import Any, Mapping, Optional, Tuple, Union
 from . import _gearsweep
 
 __version__ = _gearsweep.__version__
-__all__ = ["stiffness", "simulate", "sweep", "devices", "Error", "InputError", "column_info"]
+__all__ = ["stiffness", "simulate", "sweep", "devices", "Error", "InputError", "column_info",
+           "stats", "sensitivity"]
 
 Spec = Union[str, "_os.PathLike[str]", Mapping[str, Any]]
 
@@ -229,3 +230,21 @@ def devices() -> list:
 def column_info(name: str) -> Optional[Tuple[str, str]]:
     """A results column's plot label (with unit) and kind, from the column registry."""
     return _gearsweep.column_info(name)
+
+
+def stats(run_dir: Union[str, "_os.PathLike[str]"], metric: str, *, exceed: Optional[float] = None,
+          by: Optional[str] = None, figures: bool = True) -> dict:
+    """Distribution of `metric` over a finished sweep (``gearsweep stats``): a dict with ``n``,
+    ``diverged`` (counted apart), ``mean``, ``sd``, ``quantiles`` {p01, p05, p50, p95, p99},
+    with ``exceed`` also ``p_exceed`` and its 95 % Wilson interval ``p_exceed_ci``, and with
+    ``by`` (a grid axis column) a list ``by`` of the same per axis value. ``figures`` writes
+    RUN_DIR/stats_METRIC.png/.svg."""
+    return _json.loads(_gearsweep.stats(_os.fspath(run_dir), metric, exceed, by, figures))
+
+
+def sensitivity(run_dir: Union[str, "_os.PathLike[str]"], metric: str, *, by: Optional[str] = None,
+                figures: bool = True) -> dict:
+    """Sobol indices of a ``method = "saltelli"`` sweep (``gearsweep sensitivity``): a dict with
+    ``n_base`` and ``indices`` {key: {first, total, first_ci, total_ci}} (with ``by``: a list
+    ``by`` of {axis value, n_used, indices}). ``figures`` writes RUN_DIR/sensitivity_METRIC.png/.svg."""
+    return _json.loads(_gearsweep.sensitivity(_os.fspath(run_dir), metric, by, figures))

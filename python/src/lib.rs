@@ -394,6 +394,37 @@ fn column_info(name: &str) -> Option<(String, String)> {
     })
 }
 
+/// `gearsweep stats DIR --metric M [--exceed X] [--by KEY]` as its JSON text (figures written).
+#[pyfunction]
+#[pyo3(signature = (dir, metric, exceed=None, by=None, figures=true))]
+fn stats(
+    py: Python<'_>,
+    dir: PathBuf,
+    metric: String,
+    exceed: Option<f64>,
+    by: Option<String>,
+    figures: bool,
+) -> PyResult<String> {
+    py.detach(|| gearsweep::analysis::stats(&dir, &metric, exceed, by.as_deref(), figures))
+        .map(|r| r.json().to_string())
+        .map_err(|e| to_py(py, e))
+}
+
+/// `gearsweep sensitivity DIR --metric M [--by KEY]` as its JSON text (figures written).
+#[pyfunction]
+#[pyo3(signature = (dir, metric, by=None, figures=true))]
+fn sensitivity(
+    py: Python<'_>,
+    dir: PathBuf,
+    metric: String,
+    by: Option<String>,
+    figures: bool,
+) -> PyResult<String> {
+    py.detach(|| gearsweep::analysis::sensitivity(&dir, &metric, by.as_deref(), figures))
+        .map(|r| r.json().to_string())
+        .map_err(|e| to_py(py, e))
+}
+
 /// Writes `dest` (results.parquet) from a results.csv, as `sweep --format parquet` does.
 #[pyfunction]
 fn csv_to_parquet(py: Python<'_>, csv: PathBuf, dest: PathBuf) -> PyResult<usize> {
@@ -410,5 +441,7 @@ fn _gearsweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(devices, m)?)?;
     m.add_function(wrap_pyfunction!(column_info, m)?)?;
     m.add_function(wrap_pyfunction!(csv_to_parquet, m)?)?;
+    m.add_function(wrap_pyfunction!(stats, m)?)?;
+    m.add_function(wrap_pyfunction!(sensitivity, m)?)?;
     Ok(())
 }

@@ -171,3 +171,18 @@ def test_devices_is_a_list():
     assert isinstance(d, list)
     for a in d:
         assert {"name", "backend", "device_type"} <= set(a)
+
+
+def test_stats_and_sensitivity_equal_the_cli_json(tmp_path):
+    sampled = ROOT / "tests" / "fixtures" / "sweep" / "sampled.toml"
+    out = tmp_path / "s"
+    cli("sweep", sampled, "--backend", "cpu", "--out", out)
+    want = json.loads(cli("stats", out, "--metric", "dynamic_factor", "--exceed", "2",
+                          "--by", "speed_ratio", "--json").stdout)
+    got = gearsweep.stats(out, "dynamic_factor", exceed=2.0, by="speed_ratio")
+    assert got == want
+    assert got["n"] == 18 and len(got["by"]) == 3
+    with pytest.raises(gearsweep.InputError):
+        gearsweep.stats(out, "regime")
+    with pytest.raises(gearsweep.InputError):
+        gearsweep.sensitivity(out, "dynamic_factor")

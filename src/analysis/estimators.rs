@@ -146,7 +146,12 @@ mod tests {
 
     /// Evaluates `f` on a Saltelli design of N base samples over `k` inputs mapped from the
     /// unit cube by `map`, and returns the indices.
-    fn saltelli(n: usize, k: usize, map: impl Fn(f64) -> f64, f: impl Fn(&[f64]) -> f64) -> Vec<Index> {
+    fn saltelli(
+        n: usize,
+        k: usize,
+        map: impl Fn(f64) -> f64,
+        f: impl Fn(&[f64]) -> f64,
+    ) -> Vec<Index> {
         use crate::sweep::sampling::{unit_design, Method};
         let d = unit_design(Method::Saltelli, n, k, 11).unwrap();
         let y: Vec<f64> = (0..d.rows)
@@ -154,7 +159,9 @@ mod tests {
             .collect();
         let fa = y[..n].to_vec();
         let fb = y[n..2 * n].to_vec();
-        let fab: Vec<Vec<f64>> = (0..k).map(|i| y[(2 + i) * n..(3 + i) * n].to_vec()).collect();
+        let fab: Vec<Vec<f64>> = (0..k)
+            .map(|i| y[(2 + i) * n..(3 + i) * n].to_vec())
+            .collect();
         sobol_indices(&fa, &fb, &fab, 3)
     }
 
@@ -182,8 +189,22 @@ mod tests {
         );
         for i in 0..3 {
             let s = idx[i];
-            assert!(inside(first[i], s.first_ci), "S{}: {} {:?} vs {}", i + 1, s.first, s.first_ci, first[i]);
-            assert!(inside(total[i], s.total_ci), "ST{}: {} {:?} vs {}", i + 1, s.total, s.total_ci, total[i]);
+            assert!(
+                inside(first[i], s.first_ci),
+                "S{}: {} {:?} vs {}",
+                i + 1,
+                s.first,
+                s.first_ci,
+                first[i]
+            );
+            assert!(
+                inside(total[i], s.total_ci),
+                "ST{}: {} {:?} vs {}",
+                i + 1,
+                s.total,
+                s.total_ci,
+                total[i]
+            );
             assert!((s.first - first[i]).abs() < 0.03 && (s.total - total[i]).abs() < 0.03);
             assert!(s.first_ci[1] - s.first_ci[0] < 0.1, "{:?}", s.first_ci);
         }
@@ -193,7 +214,12 @@ mod tests {
     fn linear_additive_indices_are_c_squared_over_the_sum() {
         let c = [1.0, 2.0, 3.0, 0.5];
         let sum: f64 = c.iter().map(|x| x * x).sum();
-        let idx = saltelli(1024, 4, |u| u, |x| x.iter().zip(&c).map(|(x, c)| c * x).sum());
+        let idx = saltelli(
+            1024,
+            4,
+            |u| u,
+            |x| x.iter().zip(&c).map(|(x, c)| c * x).sum(),
+        );
         for (i, s) in idx.iter().enumerate() {
             let want = c[i] * c[i] / sum;
             assert!(inside(want, s.first_ci), "S{i}: {s:?} vs {want}");

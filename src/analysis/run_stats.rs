@@ -45,7 +45,11 @@ impl Summary {
             exceed: exceed.map(|x| {
                 let k = v.iter().filter(|&&y| y > x).count();
                 (
-                    if v.is_empty() { f64::NAN } else { k as f64 / v.len() as f64 },
+                    if v.is_empty() {
+                        f64::NAN
+                    } else {
+                        k as f64 / v.len() as f64
+                    },
                     wilson(k, v.len()),
                 )
             }),
@@ -114,7 +118,11 @@ impl StatsReport {
         }
         m.insert(
             "figures".into(),
-            json!(self.figures.iter().map(|p| p.display().to_string()).collect::<Vec<_>>()),
+            json!(self
+                .figures
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()),
         );
         Value::Object(m)
     }
@@ -164,7 +172,11 @@ impl Run {
         };
         axes.iter()
             .filter(|a| a.get("sampled").and_then(Value::as_bool) != Some(true))
-            .filter(|a| a.get("values").and_then(Value::as_array).is_some_and(|v| v.len() > 1))
+            .filter(|a| {
+                a.get("values")
+                    .and_then(Value::as_array)
+                    .is_some_and(|v| v.len() > 1)
+            })
             .filter_map(|a| a.get("columns").and_then(Value::as_array).cloned())
             .flatten()
             .filter_map(|c| c.as_str().map(str::to_string))
@@ -204,11 +216,18 @@ impl Run {
             Error::input(
                 "--by",
                 key,
-                format!("no such column; available columns: {}", self.table.columns().join(", ")),
+                format!(
+                    "no such column; available columns: {}",
+                    self.table.columns().join(", ")
+                ),
             )
         })?;
         if !self.table.is_numeric(col) {
-            return Err(Error::input("--by", key, "--by takes a numeric grid axis (e.g. speed_ratio)"));
+            return Err(Error::input(
+                "--by",
+                key,
+                "--by takes a numeric grid axis (e.g. speed_ratio)",
+            ));
         }
         if let Some(d) = self.design() {
             if d.keys.iter().any(|k| k.columns.iter().any(|c| c == key)) || key == "sample_id" {
@@ -406,7 +425,11 @@ impl SensitivityReport {
         }
         m.insert(
             "figures".into(),
-            json!(self.figures.iter().map(|p| p.display().to_string()).collect::<Vec<_>>()),
+            json!(self
+                .figures
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()),
         );
         Value::Object(m)
     }
@@ -430,7 +453,11 @@ fn blocks(
     for &r in rows {
         let s = sample[r];
         if !(s >= 0.0 && (s as usize) < by_sample.len()) {
-            return Err(Error::input("sample_id", s, format!("outside the design's {} samples", n * (k + 2))));
+            return Err(Error::input(
+                "sample_id",
+                s,
+                format!("outside the design's {} samples", n * (k + 2)),
+            ));
         }
         let s = s as usize;
         if seen[s] {
@@ -449,14 +476,23 @@ fn blocks(
     let keep: Vec<usize> = (0..n)
         .filter(|&j| (0..k + 2).all(|b| by_sample[b * n + j].is_finite()))
         .collect();
-    let col = |b: usize| keep.iter().map(|&j| by_sample[b * n + j]).collect::<Vec<f64>>();
+    let col = |b: usize| {
+        keep.iter()
+            .map(|&j| by_sample[b * n + j])
+            .collect::<Vec<f64>>()
+    };
     Ok((col(0), col(1), (0..k).map(|i| col(2 + i)).collect()))
 }
 
 /// `gearsweep sensitivity DIR --metric M [--by KEY]` on a `saltelli` run: first-order
 /// (Saltelli 2010) and total (Jansen 1999) Sobol indices of each sampled key with bootstrap
 /// 95 % intervals; the chart `DIR/sensitivity_M.png` and `.svg` when `figures`.
-pub fn sensitivity(dir: &Path, metric: &str, by: Option<&str>, figures: bool) -> Result<SensitivityReport> {
+pub fn sensitivity(
+    dir: &Path,
+    metric: &str,
+    by: Option<&str>,
+    figures: bool,
+) -> Result<SensitivityReport> {
     let run = open_run(dir)?;
     let design = run.design().filter(|d| d.method == Method::Saltelli).ok_or_else(|| {
         Error::input(
@@ -466,9 +502,10 @@ pub fn sensitivity(dir: &Path, metric: &str, by: Option<&str>, figures: bool) ->
         )
     })?;
     let y = run.metric(metric)?;
-    let sid = run.table.index("sample_id").ok_or_else(|| {
-        Error::input("DIR", dir.display(), "results has no sample_id column")
-    })?;
+    let sid = run
+        .table
+        .index("sample_id")
+        .ok_or_else(|| Error::input("DIR", dir.display(), "results has no sample_id column"))?;
     let sample: Vec<f64> = (0..run.table.len())
         .map(|r| run.table.num(sid, r).unwrap_or(f64::NAN))
         .collect();
@@ -481,7 +518,10 @@ pub fn sensitivity(dir: &Path, metric: &str, by: Option<&str>, figures: bool) ->
             return Err(Error::input(
                 "--metric",
                 metric,
-                format!("fewer than 2 base samples have every evaluation finite ({} of {n})", fa.len()),
+                format!(
+                    "fewer than 2 base samples have every evaluation finite ({} of {n})",
+                    fa.len()
+                ),
             ));
         }
         Ok((fa.len(), sobol_indices(&fa, &fb, &fab, BOOTSTRAP_SEED)))
@@ -511,19 +551,24 @@ pub fn sensitivity(dir: &Path, metric: &str, by: Option<&str>, figures: bool) ->
     }
     if figures {
         let pair = |i: &Index| ((i.first, i.first_ci), (i.total, i.total_ci));
-        let (xs, first, total): (Vec<f64>, Vec<Vec<_>>, Vec<Vec<_>>) = match (&report.all, &report.by) {
-            (Some((_, idx)), _) => (
-                vec![],
-                vec![idx.iter().map(|i| pair(i).0).collect()],
-                vec![idx.iter().map(|i| pair(i).1).collect()],
-            ),
-            (None, Some((_, rows))) => (
-                rows.iter().map(|r| r.0).collect(),
-                rows.iter().map(|r| r.2.iter().map(|i| pair(i).0).collect()).collect(),
-                rows.iter().map(|r| r.2.iter().map(|i| pair(i).1).collect()).collect(),
-            ),
-            _ => unreachable!("one of the two"),
-        };
+        let (xs, first, total): (Vec<f64>, Vec<Vec<_>>, Vec<Vec<_>>) =
+            match (&report.all, &report.by) {
+                (Some((_, idx)), _) => (
+                    vec![],
+                    vec![idx.iter().map(|i| pair(i).0).collect()],
+                    vec![idx.iter().map(|i| pair(i).1).collect()],
+                ),
+                (None, Some((_, rows))) => (
+                    rows.iter().map(|r| r.0).collect(),
+                    rows.iter()
+                        .map(|r| r.2.iter().map(|i| pair(i).0).collect())
+                        .collect(),
+                    rows.iter()
+                        .map(|r| r.2.iter().map(|i| pair(i).1).collect())
+                        .collect(),
+                ),
+                _ => unreachable!("one of the two"),
+            };
         let by_label = by.map(label).unwrap_or_default();
         let title = match by {
             None => format!("Sobol indices of {} (N = {n})", label(metric)),

@@ -51,7 +51,13 @@ fn g(x: f64) -> String {
 }
 
 fn summary_line(s: &analysis::Summary) -> String {
-    let mut t = format!("{:>7} {:>5} {:>11} {:>11}", s.n, s.diverged, g(s.mean), g(s.sd));
+    let mut t = format!(
+        "{:>7} {:>5} {:>11} {:>11}",
+        s.n,
+        s.diverged,
+        g(s.mean),
+        g(s.sd)
+    );
     for q in s.quantiles {
         t += &format!(" {:>11}", g(q));
     }
@@ -63,7 +69,13 @@ fn summary_line(s: &analysis::Summary) -> String {
 
 /// Runs `gearsweep stats`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let r = analysis::stats(&args.dir, &args.metric, args.exceed, args.by.as_deref(), true)?;
+    let r = analysis::stats(
+        &args.dir,
+        &args.metric,
+        args.exceed,
+        args.by.as_deref(),
+        true,
+    )?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&r.json())?);
         return Ok(());
@@ -115,7 +127,10 @@ pub fn run_sensitivity(args: SensArgs) -> anyhow::Result<()> {
         r.n_base
     );
     let table = |used: usize, idx: &[gearsweep::analysis::estimators::Index]| {
-        println!("  {:<28} {:>9} {:>21} {:>9} {:>21}", "key", "S_i", "interval", "S_Ti", "interval");
+        println!(
+            "  {:<28} {:>9} {:>21} {:>9} {:>21}",
+            "key", "S_i", "interval", "S_Ti", "interval"
+        );
         for (k, i) in r.keys.iter().zip(idx) {
             println!(
                 "  {:<28} {:>9} [{:>8}, {:>8}] {:>9} [{:>8}, {:>8}]",
@@ -129,7 +144,10 @@ pub fn run_sensitivity(args: SensArgs) -> anyhow::Result<()> {
             );
         }
         if used < r.n_base {
-            println!("  ({} of {} base samples used: the others have a diverged evaluation)", used, r.n_base);
+            println!(
+                "  ({} of {} base samples used: the others have a diverged evaluation)",
+                used, r.n_base
+            );
         }
     };
     if let Some((used, idx)) = &r.all {

@@ -112,7 +112,11 @@ impl Figure for Histogram<'_> {
     {
         root.fill(&WHITE)?;
         let lo = self.values.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = self.values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let hi = self
+            .values
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
         let (lo, hi) = span(lo, hi);
         let bins = ((self.values.len() as f64).sqrt().ceil() as usize).clamp(5, 60);
         let w = (hi - lo) / bins as f64;
@@ -135,7 +139,10 @@ impl Figure for Histogram<'_> {
             .draw()?;
         c.draw_series(counts.iter().enumerate().map(|(i, &n)| {
             let x0 = lo + i as f64 * w;
-            Rectangle::new([(x0, 0.0), (x0 + w, n as f64)], CONTACT_DRIVE.mix(0.7).filled())
+            Rectangle::new(
+                [(x0, 0.0), (x0 + w, n as f64)],
+                CONTACT_DRIVE.mix(0.7).filled(),
+            )
         }))?;
         if let Some(t) = self.threshold.filter(|t| *t > lo && *t < hi) {
             c.draw_series(std::iter::once(PathElement::new(
@@ -176,7 +183,10 @@ impl Figure for Bands<'_> {
             (0.0, 1.0)
         } else {
             let lo = pts.iter().map(|p| p.outer[0]).fold(f64::INFINITY, f64::min);
-            let hi = pts.iter().map(|p| p.outer[1]).fold(f64::NEG_INFINITY, f64::max);
+            let hi = pts
+                .iter()
+                .map(|p| p.outer[1])
+                .fold(f64::NEG_INFINITY, f64::max);
             span(lo, hi)
         };
         let mut c = ChartBuilder::on(&root)
@@ -203,19 +213,39 @@ impl Figure for Bands<'_> {
                 CONTACT_DRIVE.mix(0.15).filled(),
             )))?
             .label("p01 – p99")
-            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], CONTACT_DRIVE.mix(0.15).filled()));
+            .legend(|(x, y)| {
+                Rectangle::new(
+                    [(x, y - 5), (x + 20, y + 5)],
+                    CONTACT_DRIVE.mix(0.15).filled(),
+                )
+            });
         }
         c.draw_series(std::iter::once(Polygon::new(
             band(|p| p.inner),
             CONTACT_DRIVE.mix(0.35).filled(),
         )))?
-        .label(if self.exceedance { "95 % Wilson interval" } else { "p05 – p95" })
-        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], CONTACT_DRIVE.mix(0.35).filled()));
+        .label(if self.exceedance {
+            "95 % Wilson interval"
+        } else {
+            "p05 – p95"
+        })
+        .legend(|(x, y)| {
+            Rectangle::new(
+                [(x, y - 5), (x + 20, y + 5)],
+                CONTACT_DRIVE.mix(0.35).filled(),
+            )
+        });
         c.draw_series(LineSeries::new(
-            pts.iter().filter(|p| p.mid.is_finite()).map(|p| (p.x, p.mid)),
+            pts.iter()
+                .filter(|p| p.mid.is_finite())
+                .map(|p| (p.x, p.mid)),
             CONTACT_DRIVE.stroke_width(2),
         ))?
-        .label(if self.exceedance { "P(M > X)" } else { "median" })
+        .label(if self.exceedance {
+            "P(M > X)"
+        } else {
+            "median"
+        })
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], CONTACT_DRIVE.stroke_width(2)));
         c.draw_series(
             pts.iter()
@@ -287,17 +317,27 @@ impl Figure for IndexChart<'_> {
             )))?;
             let (first, total) = (&self.first[0], &self.total[0]);
             for (vals, colour, off, name) in [
-                (first, CONTACT_DRIVE, 0.15, "first order S_i (95 % bootstrap interval)"),
+                (
+                    first,
+                    CONTACT_DRIVE,
+                    0.15,
+                    "first order S_i (95 % bootstrap interval)",
+                ),
                 (total, figure::CONTACT_SEPARATED, 0.52, "total S_Ti"),
             ] {
-                c.draw_series(vals.iter().enumerate().filter(|(_, (v, _))| v.is_finite()).map(
-                    |(i, (v, _))| {
-                        let x0 = i as f64 + off;
-                        Rectangle::new([(x0, 0.0), (x0 + 0.33, *v)], colour.filled())
-                    },
-                ))?
+                c.draw_series(
+                    vals.iter()
+                        .enumerate()
+                        .filter(|(_, (v, _))| v.is_finite())
+                        .map(|(i, (v, _))| {
+                            let x0 = i as f64 + off;
+                            Rectangle::new([(x0, 0.0), (x0 + 0.33, *v)], colour.filled())
+                        }),
+                )?
                 .label(name)
-                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], colour.filled()));
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 20, y + 5)], colour.filled())
+                });
                 for (i, (_, ci)) in vals.iter().enumerate() {
                     if ci.iter().all(|c| c.is_finite()) {
                         let xm = i as f64 + off + 0.165;
@@ -306,7 +346,10 @@ impl Figure for IndexChart<'_> {
                             BLACK.stroke_width(2),
                         )))?;
                         c.draw_series(ci.iter().map(|y| {
-                            PathElement::new([(xm - 0.05, *y), (xm + 0.05, *y)], BLACK.stroke_width(2))
+                            PathElement::new(
+                                [(xm - 0.05, *y), (xm + 0.05, *y)],
+                                BLACK.stroke_width(2),
+                            )
                         }))?;
                     }
                 }
@@ -340,7 +383,13 @@ impl Figure for IndexChart<'_> {
                     .iter()
                     .zip(self.total)
                     .map(|(&x, t)| (x, t[ki].1[0]))
-                    .chain(self.xs.iter().zip(self.total).rev().map(|(&x, t)| (x, t[ki].1[1])))
+                    .chain(
+                        self.xs
+                            .iter()
+                            .zip(self.total)
+                            .rev()
+                            .map(|(&x, t)| (x, t[ki].1[1])),
+                    )
                     .filter(|(_, y)| y.is_finite())
                     .collect();
                 c.draw_series(std::iter::once(Polygon::new(band, col.mix(0.15).filled())))?;

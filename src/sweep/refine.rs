@@ -61,7 +61,11 @@ pub fn parse(v: &toml::Value) -> Result<(RefineSpec, u32)> {
         .ok_or_else(|| Error::input("sweep.refine", v, "must be a table"))?;
     for k in t.keys() {
         if !["axes", "on", "tolerance", "levels"].contains(&k.as_str()) {
-            return Err(bad(k, &t[k], "unknown field (expected axes, on, tolerance, levels)"));
+            return Err(bad(
+                k,
+                &t[k],
+                "unknown field (expected axes, on, tolerance, levels)",
+            ));
         }
     }
     let axes = t
@@ -69,19 +73,36 @@ pub fn parse(v: &toml::Value) -> Result<(RefineSpec, u32)> {
         .and_then(|a| a.as_array())
         .filter(|a| a.len() == 2 && a.iter().all(|x| x.is_str()))
         .ok_or_else(|| {
-            bad("axes", t.get("axes").map_or("(missing)".into(), |a| a.to_string()), "give two axis names, e.g. [\"speed_ratio\", \"backlash_um\"]")
+            bad(
+                "axes",
+                t.get("axes").map_or("(missing)".into(), |a| a.to_string()),
+                "give two axis names, e.g. [\"speed_ratio\", \"backlash_um\"]",
+            )
         })?;
-    let axes = [axes[0].as_str().unwrap_or("").to_string(), axes[1].as_str().unwrap_or("").to_string()];
+    let axes = [
+        axes[0].as_str().unwrap_or("").to_string(),
+        axes[1].as_str().unwrap_or("").to_string(),
+    ];
     if axes[0] == axes[1] {
         return Err(bad("axes", &axes[0], "the two refined axes must differ"));
     }
     let on = t
         .get("on")
         .and_then(|x| x.as_str())
-        .ok_or_else(|| bad("on", t.get("on").map_or("(missing)".into(), |a| a.to_string()), "give the metric to compare, e.g. \"regime\" or \"dynamic_factor\""))?
+        .ok_or_else(|| {
+            bad(
+                "on",
+                t.get("on").map_or("(missing)".into(), |a| a.to_string()),
+                "give the metric to compare, e.g. \"regime\" or \"dynamic_factor\"",
+            )
+        })?
         .to_string();
-    let m = crate::model::metric(&on).ok_or_else(|| bad("on", &on, "is not a metric column of results.csv"))?;
-    let categorical = matches!(m.info.kind, crate::model::columns::ColumnKind::Categorical(_));
+    let m = crate::model::metric(&on)
+        .ok_or_else(|| bad("on", &on, "is not a metric column of results.csv"))?;
+    let categorical = matches!(
+        m.info.kind,
+        crate::model::columns::ColumnKind::Categorical(_)
+    );
     let tolerance = match t.get("tolerance") {
         None => None,
         Some(x) => Some(
@@ -101,8 +122,14 @@ pub fn parse(v: &toml::Value) -> Result<(RefineSpec, u32)> {
         .get("levels")
         .and_then(|x| x.as_integer())
         .filter(|l| (1..=MAX_LEVELS as i64).contains(l))
-        .ok_or_else(|| bad("levels", t.get("levels").map_or("(missing)".into(), |a| a.to_string()), format!("must be an integer 1..={MAX_LEVELS}")))?
-        as u32;
+        .ok_or_else(|| {
+            bad(
+                "levels",
+                t.get("levels")
+                    .map_or("(missing)".into(), |a| a.to_string()),
+                format!("must be an integer 1..={MAX_LEVELS}"),
+            )
+        })? as u32;
     Ok((
         RefineSpec {
             axes,
@@ -168,7 +195,10 @@ fn evaluate(
     let mut steps = 0u64;
     let mut tables = plan.tables.clone();
     for chunk in points.chunks(plan.chunk_lanes.max(1)) {
-        if ctl.cancel.is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst)) {
+        if ctl
+            .cancel
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst))
+        {
             return Err(Error::Cancelled);
         }
         let lanes: Vec<_> = chunk.iter().map(|&p| plan.lane(p)).collect();
@@ -201,21 +231,42 @@ struct LevelJson {
 }
 
 /// Runs a refined sweep into `opts.out` (see the module docs).
-pub fn run(plan: &Plan, engine: &mut dyn Engine, opts: &RunOptions, plan_s: f64, spec: &RefineSpec) -> Result<RunSummary> {
+pub fn run(
+    plan: &Plan,
+    engine: &mut dyn Engine,
+    opts: &RunOptions,
+    plan_s: f64,
+    spec: &RefineSpec,
+) -> Result<RunSummary> {
     let t0 = Instant::now();
     if opts.shard.1 > 1 {
-        return Err(Error::input("--shard", format!("{}/{}", opts.shard.0, opts.shard.1), "a refined map ([sweep.refine]) runs level by level in one process: no shards"));
+        return Err(Error::input(
+            "--shard",
+            format!("{}/{}", opts.shard.0, opts.shard.1),
+            "a refined map ([sweep.refine]) runs level by level in one process: no shards",
+        ));
     }
     if opts.resume {
-        return Err(Error::input("--resume", "", "a refined map ([sweep.refine]) is not resumable: run it again"));
+        return Err(Error::input(
+            "--resume",
+            "",
+            "a refined map ([sweep.refine]) is not resumable: run it again",
+        ));
     }
     let dir = &opts.out;
     let mut header = columns(plan);
     header.push(REFINE_LEVEL.into());
     output::check_maps(&plan.file.maps, &header)?;
-    let find = |w: &str| plan.axes.iter().position(|a| a.written == w).expect("checked by the spec");
+    let find = |w: &str| {
+        plan.axes
+            .iter()
+            .position(|a| a.written == w)
+            .expect("checked by the spec")
+    };
     let (ax, ay) = (find(&spec.axes[0]), find(&spec.axes[1]));
-    let others: Vec<usize> = (0..plan.axes.len()).filter(|&k| k != ax && k != ay).collect();
+    let others: Vec<usize> = (0..plan.axes.len())
+        .filter(|&k| k != ax && k != ay)
+        .collect();
     let n_other: usize = others.iter().map(|&k| plan.axes[k].values.len()).product();
     let g = Grid {
         plan,
@@ -226,7 +277,10 @@ pub fn run(plan: &Plan, engine: &mut dyn Engine, opts: &RunOptions, plan_s: f64,
         others,
     };
     let s0 = 1usize << spec.levels;
-    let mcol = header.iter().position(|c| *c == spec.on).ok_or_else(|| bad("on", &spec.on, "not a column of this sweep's results"))?;
+    let mcol = header
+        .iter()
+        .position(|c| *c == spec.on)
+        .ok_or_else(|| bad("on", &spec.on, "not a column of this sweep's results"))?;
     let ctl = Control {
         progress: None,
         cancel: opts.cancel,
@@ -248,17 +302,29 @@ pub fn run(plan: &Plan, engine: &mut dyn Engine, opts: &RunOptions, plan_s: f64,
         }
     }
     let mut lane_steps = evaluate(plan, &pts, 0, engine, &ctl, &mut rows)?;
-    let mut levels = vec![LevelJson { level: 0, cells: cells.len(), flagged: 0, new_points: pts.len() }];
+    let mut levels = vec![LevelJson {
+        level: 0,
+        cells: cells.len(),
+        flagged: 0,
+        new_points: pts.len(),
+    }];
     let differ = |ps: &[usize], rows: &Rows| -> bool {
         let cells: Vec<&str> = ps.iter().map(|p| rows[p].1[mcol].as_str()).collect();
         match spec.tolerance {
             None => cells.iter().any(|c| *c != cells[0]),
             Some(t) => {
-                let v: Vec<f64> = cells.iter().map(|c| c.parse().unwrap_or(f64::NAN)).collect();
+                let v: Vec<f64> = cells
+                    .iter()
+                    .map(|c| c.parse().unwrap_or(f64::NAN))
+                    .collect();
                 if v.iter().any(|x| x.is_nan()) {
                     return !v.iter().all(|x| x.is_nan());
                 }
-                let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+                let (lo, hi) = v
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                        (a.min(x), b.max(x))
+                    });
                 hi - lo > t
             }
         }
@@ -270,7 +336,12 @@ pub fn run(plan: &Plan, engine: &mut dyn Engine, opts: &RunOptions, plan_s: f64,
         let mut flagged = 0;
         for c in &cells {
             let s = c.s;
-            let corners = [g.point(c.other, c.i, c.j), g.point(c.other, c.i + s, c.j), g.point(c.other, c.i, c.j + s), g.point(c.other, c.i + s, c.j + s)];
+            let corners = [
+                g.point(c.other, c.i, c.j),
+                g.point(c.other, c.i + s, c.j),
+                g.point(c.other, c.i, c.j + s),
+                g.point(c.other, c.i + s, c.j + s),
+            ];
             if !differ(&corners, &rows) {
                 finals.push(*c);
                 continue;
@@ -278,7 +349,12 @@ pub fn run(plan: &Plan, engine: &mut dyn Engine, opts: &RunOptions, plan_s: f64,
             flagged += 1;
             let h = s / 2;
             for (di, dj) in [(0, 0), (h, 0), (0, h), (h, h)] {
-                next.push(Cell { other: c.other, i: c.i + di, j: c.j + dj, s: h });
+                next.push(Cell {
+                    other: c.other,
+                    i: c.i + di,
+                    j: c.j + dj,
+                    s: h,
+                });
             }
             for (di, dj) in [(h, 0), (0, h), (h, h), (s, h), (h, s)] {
                 let p = g.point(c.other, c.i + di, c.j + dj);
@@ -290,7 +366,12 @@ pub fn run(plan: &Plan, engine: &mut dyn Engine, opts: &RunOptions, plan_s: f64,
         new_pts.sort_unstable();
         new_pts.dedup();
         lane_steps += evaluate(plan, &new_pts, level, engine, &ctl, &mut rows)?;
-        levels.push(LevelJson { level, cells: cells.len(), flagged, new_points: new_pts.len() });
+        levels.push(LevelJson {
+            level,
+            cells: cells.len(),
+            flagged,
+            new_points: new_pts.len(),
+        });
         cells = next;
     }
     finals.extend(cells);
@@ -307,7 +388,9 @@ pub fn run(plan: &Plan, engine: &mut dyn Engine, opts: &RunOptions, plan_s: f64,
                 }
                 let ci = if 2 * di <= c.s { 0 } else { c.s };
                 let cj = if 2 * dj <= c.s { 0 } else { c.s };
-                source.entry(p).or_insert_with(|| g.point(c.other, c.i + ci, c.j + cj));
+                source
+                    .entry(p)
+                    .or_insert_with(|| g.point(c.other, c.i + ci, c.j + cj));
             }
         }
     }
@@ -355,7 +438,12 @@ pub fn run(plan: &Plan, engine: &mut dyn Engine, opts: &RunOptions, plan_s: f64,
     let fine_path = dir.join("results_fine.csv");
     crate::io::write_atomic(&fine_path, &csv_bytes(&header, &fine)?)?;
     let t_maps = Instant::now();
-    let maps = output::draw_maps(&fine_path, &plan.file.maps, &dir.join("maps"), &output::resonance(plan))?;
+    let maps = output::draw_maps(
+        &fine_path,
+        &plan.file.maps,
+        &dir.join("maps"),
+        &output::resonance(plan),
+    )?;
     let maps_s = t_maps.elapsed().as_secs_f64();
     let run_json = serde_json::json!({
         "gearsweep_version": env!("CARGO_PKG_VERSION"),

@@ -136,7 +136,14 @@ fn two(key: &str, whole: &toml::Value, form: &str, v: &toml::Value) -> Result<(f
         _ => Err(bad(
             key,
             whole,
-            format!("`{form}` takes two numbers, [{}]", if form == "normal" { "mean, sd" } else { "lo, hi" }),
+            format!(
+                "`{form}` takes two numbers, [{}]",
+                if form == "normal" {
+                    "mean, sd"
+                } else {
+                    "lo, hi"
+                }
+            ),
         )),
     }
 }
@@ -145,12 +152,19 @@ fn two(key: &str, whole: &toml::Value, form: &str, v: &toml::Value) -> Result<(f
 /// listed TOML values (parsed by the caller as the key's values).
 pub fn parse_distribution(key: &str, t: &toml::Table) -> Result<(Distribution, Vec<toml::Value>)> {
     let whole = toml::Value::Table(t.clone());
-    let forms: Vec<&str> = FORMS.iter().copied().filter(|f| t.contains_key(*f)).collect();
+    let forms: Vec<&str> = FORMS
+        .iter()
+        .copied()
+        .filter(|f| t.contains_key(*f))
+        .collect();
     if forms.len() != 1 {
         return Err(bad(
             key,
             &whole,
-            format!("give exactly one distribution form, not {}", forms.join(" and ")),
+            format!(
+                "give exactly one distribution form, not {}",
+                forms.join(" and ")
+            ),
         ));
     }
     let form = forms[0];
@@ -163,7 +177,10 @@ pub fn parse_distribution(key: &str, t: &toml::Table) -> Result<(Distribution, V
         return Err(bad(
             key,
             &whole,
-            format!("unknown field `{k}` of a `{form}` distribution (allowed: {})", allowed.join(", ")),
+            format!(
+                "unknown field `{k}` of a `{form}` distribution (allowed: {})",
+                allowed.join(", ")
+            ),
         ));
     }
     let v = &t[form];
@@ -184,9 +201,13 @@ pub fn parse_distribution(key: &str, t: &toml::Table) -> Result<(Distribution, V
         }
         "nominal" => {
             let x = num(key, &whole, v)?;
-            let tol = t
-                .get("tol")
-                .ok_or_else(|| bad(key, &whole, "`nominal` needs `tol` (uniform on nominal ± tol)"))?;
+            let tol = t.get("tol").ok_or_else(|| {
+                bad(
+                    key,
+                    &whole,
+                    "`nominal` needs `tol` (uniform on nominal ± tol)",
+                )
+            })?;
             let tol = num(key, &whole, tol)?;
             if tol <= 0.0 {
                 return Err(bad(key, &whole, "`tol` must be > 0"));
@@ -313,7 +334,10 @@ impl Distribution {
                 let (pa, pb) = normal_window(mean, sd, min, max);
                 let x = mean + sd * normal_quantile(pa + u * (pb - pa));
                 // Rounding in the far tail must not leave the window.
-                x.clamp(min.unwrap_or(f64::NEG_INFINITY), max.unwrap_or(f64::INFINITY))
+                x.clamp(
+                    min.unwrap_or(f64::NEG_INFINITY),
+                    max.unwrap_or(f64::INFINITY),
+                )
             }
             Distribution::Choice { count } => ((u * count as f64) as usize).min(count - 1) as f64,
         }
@@ -371,7 +395,11 @@ pub fn unit_design(method: Method, n: usize, k: usize, seed: u64) -> Result<Unit
     }
     let dims = if method == Method::Saltelli { 2 * k } else { k };
     if sobolish && dims > 256 {
-        return Err(bad("method", format!("{method:?}").to_lowercase(), format!("the Sobol sequence has 256 dimensions; {dims} are needed")));
+        return Err(bad(
+            "method",
+            format!("{method:?}").to_lowercase(),
+            format!("the Sobol sequence has 256 dimensions; {dims} are needed"),
+        ));
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let u = match method {
@@ -491,7 +519,11 @@ mod tests {
         for m in [Method::Random, Method::Sobol, Method::Lhs, Method::Saltelli] {
             let a = unit_design(m, 64, 3, 9).unwrap();
             assert_eq!(a, unit_design(m, 64, 3, 9).unwrap());
-            assert_ne!(a, unit_design(m, 64, 3, 10).unwrap(), "{m:?}: the seed matters");
+            assert_ne!(
+                a,
+                unit_design(m, 64, 3, 10).unwrap(),
+                "{m:?}: the seed matters"
+            );
             assert!(a.u.iter().all(|&u| u > 0.0 && u < 1.0));
             assert_eq!(a.u.len(), a.rows * 3);
         }
@@ -534,7 +566,8 @@ mod tests {
     fn marginals_match_their_distributions() {
         let n = 4096;
         let d = unit_design(Method::Random, n, 1, 2).unwrap();
-        let draw = |dist: &Distribution| -> Vec<f64> { (0..n).map(|r| dist.at(d.get(r, 0))).collect() };
+        let draw =
+            |dist: &Distribution| -> Vec<f64> { (0..n).map(|r| dist.at(d.get(r, 0))).collect() };
         let stats = |x: &[f64]| {
             let m = x.iter().sum::<f64>() / x.len() as f64;
             let v = x.iter().map(|y| (y - m).powi(2)).sum::<f64>() / (x.len() - 1) as f64;
@@ -545,18 +578,40 @@ mod tests {
         let se = 1.0 / (n as f64).sqrt();
         // Uniform 30..50: mean 40, sd 20/√12.
         let (m, s, lo, hi) = stats(&draw(&Distribution::Uniform { lo: 30.0, hi: 50.0 }));
-        assert!((m - 40.0).abs() < 4.0 * 5.77 * se && (s - 5.7735).abs() < 0.2, "{m} {s}");
+        assert!(
+            (m - 40.0).abs() < 4.0 * 5.77 * se && (s - 5.7735).abs() < 0.2,
+            "{m} {s}"
+        );
         assert!(lo >= 30.0 && hi <= 50.0 && lo < 30.1 && hi > 49.9);
         // Normal (10, 2).
-        let (m, s, ..) = stats(&draw(&Distribution::Normal { mean: 10.0, sd: 2.0, min: None, max: None }));
-        assert!((m - 10.0).abs() < 4.0 * 2.0 * se && (s - 2.0).abs() < 0.1, "{m} {s}");
+        let (m, s, ..) = stats(&draw(&Distribution::Normal {
+            mean: 10.0,
+            sd: 2.0,
+            min: None,
+            max: None,
+        }));
+        assert!(
+            (m - 10.0).abs() < 4.0 * 2.0 * se && (s - 2.0).abs() < 0.1,
+            "{m} {s}"
+        );
         // Normal truncated to [mean, ∞): the half-normal, mean μ + σ√(2/π).
-        let (m, _, lo, _) = stats(&draw(&Distribution::Normal { mean: 0.0, sd: 1.0, min: Some(0.0), max: None }));
-        assert!(lo >= 0.0 && (m - (2.0 / std::f64::consts::PI).sqrt()).abs() < 4.0 * se, "{m}");
+        let (m, _, lo, _) = stats(&draw(&Distribution::Normal {
+            mean: 0.0,
+            sd: 1.0,
+            min: Some(0.0),
+            max: None,
+        }));
+        assert!(
+            lo >= 0.0 && (m - (2.0 / std::f64::consts::PI).sqrt()).abs() < 4.0 * se,
+            "{m}"
+        );
         // Log-uniform 0.01..0.1: mean (hi − lo)/ln(hi/lo).
         let (m, _, lo, hi) = stats(&draw(&Distribution::LogUniform { lo: 0.01, hi: 0.1 }));
         let want = 0.09 / 10f64.ln();
-        assert!((m - want).abs() < 4.0 * 0.026 * se && lo >= 0.01 && hi <= 0.1, "{m} {want}");
+        assert!(
+            (m - want).abs() < 4.0 * 0.026 * se && lo >= 0.01 && hi <= 0.1,
+            "{m} {want}"
+        );
         // Choice of 3: each index about a third.
         let c = draw(&Distribution::Choice { count: 3 });
         for i in 0..3 {
@@ -567,7 +622,11 @@ mod tests {
 
     #[test]
     fn distribution_errors_name_the_rule() {
-        let t = |s: &str| -> toml::Table { toml::from_str(&format!("x = {s}")).map(|v: toml::Table| v["x"].as_table().unwrap().clone()).unwrap() };
+        let t = |s: &str| -> toml::Table {
+            toml::from_str(&format!("x = {s}"))
+                .map(|v: toml::Table| v["x"].as_table().unwrap().clone())
+                .unwrap()
+        };
         for (src, want) in [
             ("{ uniform = [2, 1] }", "lo < hi"),
             ("{ uniform = [1] }", "two numbers"),
@@ -580,8 +639,13 @@ mod tests {
             ("{ uniform = [0, 1], sd = 2 }", "unknown field `sd`"),
             ("{ uniform = [0, 1], choice = [1] }", "exactly one"),
         ] {
-            let e = parse_distribution("backlash_um", &t(src)).unwrap_err().to_string();
-            assert!(e.contains(want) && e.contains("sweep.backlash_um"), "{src}: {e}");
+            let e = parse_distribution("backlash_um", &t(src))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(want) && e.contains("sweep.backlash_um"),
+                "{src}: {e}"
+            );
         }
     }
 }

@@ -31,13 +31,13 @@ use crate::model::{apply_overrides_in, blame_sets, read_toml_value, CaseFile};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
+use super::columns::SAMPLE_ID;
 pub use super::keys::*;
 use super::sampling::{
     is_distribution, parse_distribution, unit_design, DesignInfo, Distribution, Method,
     SampledKeyInfo, DEFAULT_SEED,
 };
 use crate::model::columns::ColumnInfo;
-use super::columns::SAMPLE_ID;
 
 /// Continuation along the speed axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
@@ -527,7 +527,14 @@ impl SweepFile {
         let design = build_design(method, samples, seed, sampled, &mut axes)?;
         let refine = match refine {
             None => None,
-            Some((spec, levels)) => Some(refine_axes(spec, levels, &raw, &mut axes, continuation, design.is_some())?),
+            Some((spec, levels)) => Some(refine_axes(
+                spec,
+                levels,
+                &raw,
+                &mut axes,
+                continuation,
+                design.is_some(),
+            )?),
         };
         if axes.is_empty() {
             return Err(Error::input("sweep", "{}", "name at least one axis"));
@@ -571,13 +578,32 @@ fn refine_axes(
     continuation: Continuation,
     sampled: bool,
 ) -> Result<super::refine::RefineSpec> {
-    let rb = |k: &str, v: &dyn std::fmt::Display, r: String| Error::input(format!("sweep.refine.{k}"), v, r);
+    let rb = |k: &str, v: &dyn std::fmt::Display, r: String| {
+        Error::input(format!("sweep.refine.{k}"), v, r)
+    };
     if sampled {
-        return Err(rb("axes", &spec.axes.join(", "), "a refined map needs method = \"grid\"".into()));
+        return Err(rb(
+            "axes",
+            &spec.axes.join(", "),
+            "a refined map needs method = \"grid\"".into(),
+        ));
     }
     for (n, name) in spec.axes.clone().iter().enumerate() {
-        let Some(pos) = axes.iter().position(|a| a.written == *name || a.path == name) else {
-            return Err(rb("axes", name, format!("is not an axis of [sweep] (axes: {})", axes.iter().map(|a| a.written.as_str()).collect::<Vec<_>>().join(", "))));
+        let Some(pos) = axes
+            .iter()
+            .position(|a| a.written == *name || a.path == name)
+        else {
+            return Err(rb(
+                "axes",
+                name,
+                format!(
+                    "is not an axis of [sweep] (axes: {})",
+                    axes.iter()
+                        .map(|a| a.written.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
         };
         let a = &axes[pos];
         if continuation != Continuation::None {
@@ -591,9 +617,19 @@ fn refine_axes(
                 },
             ));
         }
-        let v = raw.iter().find(|(k, _)| *k == a.written).map(|(_, v)| v.clone());
+        let v = raw
+            .iter()
+            .find(|(k, _)| *k == a.written)
+            .map(|(_, v)| v.clone());
         let Some(toml::Value::Table(mut t)) = v else {
-            return Err(rb("axes", name, format!("`{}` must be a range {{ from, to, steps }} (the coarse grid) to be refined", a.written)));
+            return Err(rb(
+                "axes",
+                name,
+                format!(
+                    "`{}` must be a range {{ from, to, steps }} (the coarse grid) to be refined",
+                    a.written
+                ),
+            ));
         };
         let steps = t.get("steps").and_then(|s| s.as_integer()).unwrap_or(1);
         if steps < 2 {
@@ -601,7 +637,11 @@ fn refine_axes(
         }
         let fine = (steps - 1) * (1i64 << levels) + 1;
         if fine > 1_000_000 {
-            return Err(rb("levels", &levels, format!("the finest grid of `{name}` would have {fine} values (> 1e6)")));
+            return Err(rb(
+                "levels",
+                &levels,
+                format!("the finest grid of `{name}` would have {fine} values (> 1e6)"),
+            ));
         }
         t.insert("steps".into(), toml::Value::Integer(fine));
         let written = a.written.clone();
@@ -631,16 +671,28 @@ fn build_design(
             ));
         }
         if let Some(n) = samples {
-            return Err(bad("samples", n, "needs a sampled design (sweep.method other than \"grid\")"));
+            return Err(bad(
+                "samples",
+                n,
+                "needs a sampled design (sweep.method other than \"grid\")",
+            ));
         }
         if let Some(s) = seed {
-            return Err(bad("seed", s, "needs a sampled design (sweep.method other than \"grid\")"));
+            return Err(bad(
+                "seed",
+                s,
+                "needs a sampled design (sweep.method other than \"grid\")",
+            ));
         }
         return Ok(None);
     }
     let name = format!("{method:?}").to_lowercase();
     let n = samples.ok_or_else(|| {
-        bad("samples", "(missing)", format!("method = \"{name}\" needs samples = N"))
+        bad(
+            "samples",
+            "(missing)",
+            format!("method = \"{name}\" needs samples = N"),
+        )
     })?;
     if sampled.is_empty() {
         return Err(bad(
@@ -712,7 +764,11 @@ fn build_design(
             .chain(&new_axes)
             .find(|a| a.path == axis.path || overlaps(a.path, axis.path))
         {
-            return Err(bad(&written, &whole, format!("names the same input as `{}`", prev.written)));
+            return Err(bad(
+                &written,
+                &whole,
+                format!("names the same input as `{}`", prev.written),
+            ));
         }
         keys.push(SampledKeyInfo {
             key: written,
