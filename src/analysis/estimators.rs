@@ -187,8 +187,7 @@ mod tests {
             |u| -PI + 2.0 * PI * u,
             |x| x[0].sin() + a * x[1].sin().powi(2) + b * x[2].powi(4) * x[0].sin(),
         );
-        for i in 0..3 {
-            let s = idx[i];
+        for (i, s) in idx.iter().enumerate() {
             assert!(
                 inside(first[i], s.first_ci),
                 "S{}: {} {:?} vs {}",

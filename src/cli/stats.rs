@@ -85,7 +85,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         head += &format!(" {q:>11}");
     }
     if let Some(x) = r.threshold {
-        head += &format!(" {:>9} (95 % Wilson)", format!("P(>{x})"));
+        let p = format!("P(>{x})");
+        head += &format!(" {p:>9} (95 % Wilson)");
     }
     println!("{} in {}", r.metric, args.dir.display());
     match &r.by {

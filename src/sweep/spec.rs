@@ -607,13 +607,14 @@ fn refine_axes(
         };
         let a = &axes[pos];
         if continuation != Continuation::None {
+            let cont = format!("{continuation:?}").to_lowercase();
             return Err(rb(
                 "axes",
                 name,
                 if matches!(a.role, Role::Speed(_)) {
-                    format!("`{}` is the continuation axis (continuation = \"{}\"): a refined map evaluates new points between old ones, not along a march; set continuation = \"none\"", a.written, format!("{continuation:?}").to_lowercase())
+                    format!("`{}` is the continuation axis (continuation = \"{}\"): a refined map evaluates new points between old ones, not along a march; set continuation = \"none\"", a.written, cont)
                 } else {
-                    format!("a refined map evaluates single points: continuation = \"{}\" is not supported with [sweep.refine]; set continuation = \"none\"", format!("{continuation:?}").to_lowercase())
+                    format!("a refined map evaluates single points: continuation = \"{}\" is not supported with [sweep.refine]; set continuation = \"none\"", cont)
                 },
             ));
         }
