@@ -2,11 +2,13 @@
 //! (Atanasiu's model), integrated by RK4 on the CPU (f64 reference) or on a GPU (WGSL, f32)
 //! over whole design spaces.
 //!
-//! Layers: [`geometry`] → [`stiffness`] → [`model`] → [`integrators`] → [`sweep`] → [`export`];
+//! Layers: [`geometry`] → [`stiffness`] → [`model`] → [`integrators`] → [`sweep`] → [`export`] →
+//! [`analysis`];
 //! the command line lives in the binary (`src/main.rs`, `src/cli/`), which alone uses anyhow.
 //! See `docs/architecture.md`.
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod bench;
 pub mod error;
 pub mod export;

@@ -137,6 +137,9 @@ struct SweepJson<'a> {
     continuation: Continuation,
     chunk_lanes: usize,
     maps: Vec<serde_json::Value>,
+    /// The sampled design (method, samples, seed, keys), when there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    design: Option<&'a super::sampling::DesignInfo>,
 }
 
 #[derive(Debug, serde::Serialize)]
@@ -177,6 +180,9 @@ pub fn run_sweep(
     opts: &RunOptions,
     plan_s: f64,
 ) -> Result<RunSummary> {
+    if let Some(spec) = &plan.file.refine {
+        return super::refine::run(plan, engine, opts, plan_s, spec);
+    }
     let t0 = Instant::now();
     let dir = &opts.out;
     let header = columns(plan);
@@ -724,6 +730,7 @@ fn write_run_json(dir: &Path, plan: &Plan, opts: &RunOptions, parts: RunJsonPart
             continuation: plan.continuation,
             chunk_lanes: plan.chunk_lanes,
             maps: maps_json(plan),
+            design: plan.file.design.as_ref(),
         },
         backend: &backend,
         engine: &engine_note,
