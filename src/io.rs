@@ -51,3 +51,20 @@ pub fn write_atomic_with(path: &Path, f: impl FnOnce(&Path) -> Result<()>) -> Re
         Error::io(path, e)
     })
 }
+
+/// This machine's CPU in words (`/proc/cpuinfo`'s model name on Linux, else the architecture),
+/// with its logical CPU count: provenance for run.json.
+pub fn host_cpu() -> String {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name") || l.starts_with("Model"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .filter(|m| !m.is_empty())
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    format!("{model} ({threads} logical CPUs, {})", std::env::consts::OS)
+}

@@ -19,3 +19,8 @@ pub mod stiffness;
 pub mod sweep;
 
 pub use error::{Error, Result};
+
+/// The git commit this build came from (`git rev-parse --short=12 HEAD` when it was built, or
+/// the `GEARSWEEP_GIT_COMMIT` environment variable then), where known.
+pub const GIT_COMMIT: Option<&str> = option_env!("GEARSWEEP_GIT_COMMIT");
+

@@ -27,6 +27,10 @@ fn outputs(cli: &Cli) -> Vec<PathBuf> {
         Command::Bifurcation(a) => vec![a.out.clone()],
         Command::Simulate(a) => a.out.iter().cloned().collect(),
         Command::Stiffness(a) => a.table.iter().chain(&a.plot).cloned().collect(),
+        Command::Report(a) => vec![a
+            .out
+            .clone()
+            .unwrap_or_else(|| a.dir.join(gearsweep::export::html_report::REPORT_HTML))],
         Command::Bench(_) | Command::Devices(_) | Command::Modes(_) => vec![],
     }
 }

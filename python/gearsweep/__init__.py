@@ -22,7 +22,8 @@ from typing import Any, Mapping, Optional, Tuple, Union
 from . import _gearsweep
 
 __version__ = _gearsweep.__version__
-__all__ = ["stiffness", "simulate", "sweep", "devices", "Error", "InputError", "column_info"]
+__all__ = ["stiffness", "simulate", "sweep", "report", "Report", "devices", "Error", "InputError",
+           "column_info"]
 
 Spec = Union[str, "_os.PathLike[str]", Mapping[str, Any]]
 
@@ -219,6 +220,40 @@ def sweep(spec: Spec, *, out: Optional[Union[str, "_os.PathLike[str]"]] = None,
             bar.close()
         if tmp is not None:
             _shutil.rmtree(tmp, ignore_errors=True)
+
+
+class Report:
+    """A sweep's HTML report (`report.html`): `path`, `bytes`, `rows`, `maps`, `figures`.
+
+    In a notebook it displays itself (the page in an iframe); `html()` returns the page.
+    """
+
+    def __init__(self, summary: Mapping[str, Any]):
+        self.path = summary["path"]
+        self.bytes = summary["bytes"]
+        self.rows = summary["rows"]
+        self.maps = summary["maps"]
+        self.figures = summary["figures"]
+
+    def html(self) -> str:
+        with open(self.path, encoding="utf-8") as f:
+            return f.read()
+
+    def _repr_html_(self) -> str:
+        import html as _html
+        return ('<iframe style="width:100%;height:900px;border:1px solid #ddd" srcdoc="'
+                + _html.escape(self.html(), quote=True) + '"></iframe>')
+
+    def __repr__(self) -> str:
+        return f"Report({self.path!r}, {self.bytes} bytes, {self.rows} rows, {self.maps} maps)"
+
+
+def report(dir: Union[str, "_os.PathLike[str]"], out: Optional[Union[str, "_os.PathLike[str]"]] = None
+           ) -> Report:
+    """Writes the self-contained HTML report of sweep directory `dir` (default `dir/report.html`,
+    as `gearsweep report DIR [--out FILE]`) and returns it as a `Report` (displayed in notebooks)."""
+    s = _gearsweep.report(_os.fspath(dir), None if out is None else _os.fspath(out))
+    return Report(_json.loads(s))
 
 
 def devices() -> list:

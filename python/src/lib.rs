@@ -401,6 +401,17 @@ fn csv_to_parquet(py: Python<'_>, csv: PathBuf, dest: PathBuf) -> PyResult<usize
         .map_err(|e| to_py(py, e))
 }
 
+/// Writes a sweep directory's HTML report (`gearsweep report DIR [--out FILE]`); returns the
+/// summary as JSON (path, bytes, rows, maps, figures).
+#[pyfunction]
+#[pyo3(signature = (dir, out=None))]
+fn report(py: Python<'_>, dir: PathBuf, out: Option<PathBuf>) -> PyResult<String> {
+    let s = py
+        .detach(|| gearsweep::export::html_report::write_report(&dir, out.as_deref()))
+        .map_err(|e| to_py(py, e))?;
+    serde_json::to_string(&s).map_err(|e| to_py(py, json_err(e)))
+}
+
 #[pymodule]
 fn _gearsweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -410,5 +421,6 @@ fn _gearsweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(devices, m)?)?;
     m.add_function(wrap_pyfunction!(column_info, m)?)?;
     m.add_function(wrap_pyfunction!(csv_to_parquet, m)?)?;
+    m.add_function(wrap_pyfunction!(report, m)?)?;
     Ok(())
 }

@@ -50,5 +50,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             format!(", {} map file(s) in maps/", s.maps.len())
         }
     );
+    if let Some((p, bytes)) = &s.report {
+        println!("wrote {} ({:.1} kB)", p.display(), *bytes as f64 / 1e3);
+    }
     Ok(())
 }

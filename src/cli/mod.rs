@@ -9,6 +9,7 @@ pub mod devices;
 pub mod map;
 pub mod merge;
 pub mod modes;
+pub mod report;
 pub mod simulate;
 pub mod stiffness;
 pub mod sweep;
@@ -45,6 +46,8 @@ pub enum Command {
     Modes(modes::Args),
     /// Merge the output directories of a sharded sweep into one results.csv, run.json and maps.
     Merge(merge::Args),
+    /// Write a sweep directory's self-contained HTML report (maps with readouts, worst points).
+    Report(report::Args),
 }
 
 /// How a command that ran to its end finished.
@@ -76,5 +79,6 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Bifurcation(a) => done(curve::run_bifurcation(a)),
         Command::Merge(a) => done(merge::run(a)),
         Command::Modes(a) => done(modes::run(a)),
+        Command::Report(a) => done(report::run(a)),
     }
 }

@@ -24,6 +24,11 @@ pub struct Args {
     /// window, amplitude against mesh order) and spectrum.png into this directory.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// FILE is a sweep file: simulate its base case (the file without [sweep] and [output]),
+    /// each swept key given by `--set` (the commands of a sweep's report.html reproduce a
+    /// point this way).
+    #[arg(long)]
+    pub sweep_base: bool,
     /// Override an input value, e.g. `--set operating.backlash_um=40`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
@@ -51,7 +56,12 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     if let Some(dir) = &args.out {
         refuse_sweep_dir(dir)?;
     }
-    let case = Case::resolve(CaseFile::load_with(
+    let load = if args.sweep_base {
+        CaseFile::load_sweep_base
+    } else {
+        CaseFile::load_with
+    };
+    let case = Case::resolve(load(
         &args.file,
         &args.sets,
         &gearsweep::sweep::keys::bare_set_key,

@@ -210,6 +210,13 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
             format!(", {} map file(s) in maps/", s.maps.len())
         }
     );
+    if let Some((p, bytes)) = &s.report {
+        println!(
+            "wrote {} ({:.1} kB): open it in a browser",
+            args.out.join(p.file_name().unwrap_or_default()).display(),
+            *bytes as f64 / 1e3
+        );
+    }
     println!(
         "{:.2} s total, {:.2} s integrating, {:.3e} lane-steps/s",
         s.total_s,
@@ -298,6 +305,7 @@ fn is_ours(sub: Option<&str>, name: &str, is_dir: bool) -> bool {
                     | "run.json"
                     | "results.csv"
                     | "results.parquet"
+                    | "report.html"
                     | "poincare.csv"
                     | "poincare.parquet"
                     | ".header.csv"

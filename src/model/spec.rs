@@ -500,7 +500,35 @@ impl CaseFile {
     /// resolved by `bare`. A form error (unknown key, wrong type) that only the overrides
     /// cause is blamed on the first `--set` that causes it, not on the file.
     pub fn load_with(path: &Path, sets: &[String], bare: BareKeys) -> Result<Self> {
-        let doc0 = read_toml_value(path)?;
+        Self::load_doc(read_toml_value(path)?, path, sets, bare)
+    }
+
+    /// Reads the base case of a sweep file: the document without its `[sweep]` and `[output]`
+    /// tables (the axes and what to draw), then `--set` overrides as [`CaseFile::load_with`]
+    /// applies them. With one `--set` per swept key (its dotted path and the point's value)
+    /// and the run's schedule (`integration.*`), this is the case a sweep integrated at that
+    /// point, from the case's initial state (a continuation point starts elsewhere).
+    pub fn load_sweep_base(path: &Path, sets: &[String], bare: BareKeys) -> Result<Self> {
+        let mut doc0 = read_toml_value(path)?;
+        let Some(t) = doc0.as_table_mut() else {
+            return Err(Error::Parse {
+                path: path.into(),
+                message: "not a TOML table".into(),
+            });
+        };
+        if !t.get("sweep").is_some_and(|s| s.is_table()) {
+            return Err(Error::input(
+                "--sweep-base",
+                path.display(),
+                "not a sweep file (it has no [sweep] table): give a sweep file, or drop --sweep-base to simulate a case file",
+            ));
+        }
+        t.remove("sweep");
+        t.remove("output");
+        Self::load_doc(doc0, path, sets, bare)
+    }
+
+    fn load_doc(doc0: toml::Value, path: &Path, sets: &[String], bare: BareKeys) -> Result<Self> {
         let mut doc = doc0.clone();
         apply_overrides_in(&mut doc, sets, Some(path), bare)?;
         blame_sets(
@@ -518,7 +546,7 @@ impl CaseFile {
             return Err(Error::Parse {
                 path: path.into(),
                 message: format!(
-                    "this is a sweep file (it has a [sweep] table): run it with `gearsweep sweep {} --out DIR`; `simulate` and `stiffness` take a case file (the tables without [sweep] and [output])",
+                    "this is a sweep file (it has a [sweep] table): run it with `gearsweep sweep {} --out DIR`; `simulate` and `stiffness` take a case file (the tables without [sweep] and [output]); `simulate --sweep-base` runs the sweep file's base case",
                     path.display()
                 ),
             });

@@ -59,6 +59,8 @@ pub struct MergeSummary {
     pub backends: Vec<String>,
     /// Map files written.
     pub maps: Vec<PathBuf>,
+    /// `report.html` and its size in bytes, when written.
+    pub report: Option<(PathBuf, usize)>,
 }
 
 struct Shard {
@@ -581,12 +583,14 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
             complete: true,
         },
     )?;
+    let report = output::write_report(&plan, &opts.out);
     Ok(MergeSummary {
         results,
         rows,
         shards: n,
         backends,
         maps,
+        report,
     })
 }
 

@@ -304,6 +304,22 @@ pub fn draw_maps(
     crate::export::maps::draw_maps_from_csv_with(results_csv, maps, maps_dir, resonance)
 }
 
+/// Writes `DIR/report.html` ([`crate::export::html_report`]) at the end of a run whose file
+/// asks for it (`[output] report`, default true); a report that cannot be written is a warning,
+/// not a failed run (the results are complete). Returns the page and its size.
+pub fn write_report(plan: &Plan, dir: &Path) -> Option<(PathBuf, usize)> {
+    if !plan.file.report {
+        return None;
+    }
+    match crate::export::html_report::write_report(dir, None) {
+        Ok(r) => Some((r.path, r.bytes)),
+        Err(e) => {
+            log::warn!("report.html not written: {e}");
+            None
+        }
+    }
+}
+
 /// Checks that each curve and bifurcation diagram names existing columns.
 pub fn check_views(plan: &Plan, columns: &[String]) -> Result<()> {
     use crate::export::maps::views_spec::x_column;

@@ -85,12 +85,19 @@ pub struct RunSummary {
     pub total_s: f64,
     /// Maps written.
     pub maps: Vec<PathBuf>,
+    /// `report.html` and its size in bytes, when written.
+    pub report: Option<(PathBuf, usize)>,
 }
 
 /// `run.json`: provenance of a sweep.
 #[derive(Debug, serde::Serialize)]
 struct RunJson<'a> {
     gearsweep_version: &'a str,
+    /// The git commit of the build, where known.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    commit: Option<&'a str>,
+    /// The machine that wrote this run.json (its CPU, logical CPUs, OS).
+    host: String,
     file: &'a Path,
     input_sha256: &'a str,
     plan_sha256: &'a str,
@@ -121,6 +128,10 @@ struct RunJson<'a> {
     /// The plan's warnings (a transient too short for the slowest decay); absent when none.
     #[serde(skip_serializing_if = "<[String]>::is_empty")]
     warnings: &'a [String],
+    /// The sweep file's text as run (before `--set`), when it could be read as UTF-8: the HTML
+    /// report shows it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    input_text: Option<String>,
 }
 
 #[derive(Debug, serde::Serialize)]
@@ -343,7 +354,13 @@ fn finished_run(
             },
         )?;
     }
+    let report = if n == 1 && (why.is_some() || !dir.join(crate::export::html_report::REPORT_HTML).is_file()) {
+        output::write_report(plan, dir)
+    } else {
+        None
+    };
     Ok(RunSummary {
+        report,
         diverged,
         results,
         rows: old.rows,
@@ -622,6 +639,11 @@ fn finish_run(
             ..manifest
         },
     )?;
+    let report = if n == 1 {
+        output::write_report(plan, dir)
+    } else {
+        None // shards: the merge writes the report
+    };
     // results.csv holds every row now: drop the chunk files (a kill before this line leaves
     // them, and --resume then just re-assembles).
     let _ = std::fs::remove_dir_all(&chunk_dir);
@@ -644,6 +666,7 @@ fn finish_run(
         integrate_s,
         total_s,
         maps,
+        report,
     })
 }
 
@@ -690,6 +713,8 @@ fn write_run_json(dir: &Path, plan: &Plan, opts: &RunOptions, parts: RunJsonPart
     };
     let rj = RunJson {
         gearsweep_version: env!("CARGO_PKG_VERSION"),
+        commit: crate::GIT_COMMIT,
+        host: crate::io::host_cpu(),
         file: &plan.file.path,
         input_sha256: &plan.file.input_sha256,
         plan_sha256: &plan.plan_sha256,
@@ -723,10 +748,21 @@ fn write_run_json(dir: &Path, plan: &Plan, opts: &RunOptions, parts: RunJsonPart
         pairs: pair_json(plan),
         warnings: &plan.warnings,
         note: parts.note,
+        input_text: input_text(plan),
     };
     let text = serde_json::to_string_pretty(&rj).map_err(|e| Error::Other(e.to_string()))?;
     crate::io::write_atomic(&dir.join("run.json"), text.as_bytes())?;
     Ok(())
+}
+
+/// The sweep file's text, if it still has the bytes the plan hashed.
+fn input_text(plan: &Plan) -> Option<String> {
+    use sha2::Digest;
+    let bytes = std::fs::read(&plan.file.path).ok()?;
+    let sha = super::spec::hex(&sha2::Sha256::digest(&bytes));
+    (sha == plan.file.input_sha256)
+        .then(|| String::from_utf8(bytes).ok())
+        .flatten()
 }
 
 /// Why `DIR/run.json` is not the record of this finished run (`None` when it is): unreadable,

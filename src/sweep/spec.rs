@@ -157,6 +157,8 @@ pub struct SweepFile {
     pub input_sha256: String,
     /// The `--set` overrides applied.
     pub sets: Vec<String>,
+    /// Write `DIR/report.html` at the end of the run (`[output] report`, default true).
+    pub report: bool,
 }
 
 fn bad(key: &str, value: impl std::fmt::Display, rule: impl Into<String>) -> Error {
@@ -481,6 +483,17 @@ impl SweepFile {
                 ));
             }
         }
+        let report = match output.as_ref().and_then(|o| o.get("report")) {
+            None => true,
+            Some(toml::Value::Boolean(b)) => *b,
+            Some(v) => {
+                return Err(Error::input(
+                    "output.report",
+                    v,
+                    "must be true or false (write DIR/report.html at the end of the run)",
+                ))
+            }
+        };
         let (curves, bifurcations) = crate::export::maps::views_spec::parse_views(output.as_ref())?;
         let maps = crate::export::maps::parse_output(output)?;
         Ok(Self {
@@ -494,6 +507,7 @@ impl SweepFile {
             maps,
             input_sha256: String::new(),
             sets: vec![],
+            report,
         })
     }
 }

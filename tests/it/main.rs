@@ -15,6 +15,7 @@ mod helical;
 mod maps;
 mod microgeometry;
 mod parquet;
+mod report;
 mod run_dir;
 mod shard_merge;
 mod stiffness;

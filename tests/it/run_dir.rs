@@ -551,6 +551,7 @@ fn force_replaces_a_run_of_gearsweeps_files_and_a_changed_plan_gets_the_resume_c
             "manifest.json",
             "maps",
             "poincare.csv",
+            "report.html",
             "results.csv",
             "run.json"
         ]

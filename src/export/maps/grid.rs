@@ -353,6 +353,12 @@ impl Grid {
         self.ys.len()
     }
 
+    /// The row of cell (x_i, y_j) in `slot` (0; a hysteresis map: 0 up, 1 down), if any.
+    pub fn slot_row(&self, i: usize, j: usize, slot: usize) -> Option<usize> {
+        let r = self.first[(j * self.nx() + i) * self.nslots + slot];
+        (r != NONE).then_some(r)
+    }
+
     /// The rows of cell (x_i, y_j), one per slot that has one.
     pub fn rows_of_cell(&self, i: usize, j: usize) -> impl Iterator<Item = usize> + '_ {
         let k = (j * self.nx() + i) * self.nslots;

@@ -60,6 +60,7 @@
 mod axis;
 mod categories;
 pub mod grid;
+pub mod interactive;
 pub mod labels;
 mod render;
 mod resonance;
@@ -74,7 +75,7 @@ pub use resonance::{
     SPEED_COLUMNS,
 };
 pub use spec::{parse_filter, parse_output, ColorRange, MapSpec};
-pub use table::ResultsTable;
+pub use table::{ColumnView, ResultsTable};
 pub use views_spec::{BifurcationSpec, CurveSpec, Reduce, SpeedAxis};
 
 use crate::error::{Error, Result};
@@ -227,6 +228,15 @@ struct MapData {
 
 impl MapData {
     fn build(t: &ResultsTable, spec: &MapSpec, resonance: &Resonance) -> Result<Self> {
+        Self::build_with_grid(t, spec, resonance).map(|(m, _)| m)
+    }
+
+    /// [`MapData::build`] and the grid of rows it placed (the HTML report's readouts).
+    fn build_with_grid(
+        t: &ResultsTable,
+        spec: &MapSpec,
+        resonance: &Resonance,
+    ) -> Result<(Self, Grid)> {
         let metric = Metric::parse(&spec.metric);
         let cols = Columns::resolve(t, spec, &metric)?;
         let (selected, notes) = grid::select_rows(t, spec, &metric, &cols)?;
@@ -276,7 +286,7 @@ impl MapData {
             );
         }
         let subtitle = subtitle(spec, &grid, &cells, color, metric.hysteresis);
-        Ok(MapData {
+        let map = MapData {
             x_label: column_label(&x.name),
             y_label: column_label(&y.name),
             x,
@@ -290,7 +300,8 @@ impl MapData {
             lines,
             modes_legend,
             notes,
-        })
+        };
+        Ok((map, grid))
     }
 
     fn nx(&self) -> usize {

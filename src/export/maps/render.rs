@@ -100,7 +100,7 @@ where
 }
 
 /// The colour of a cell.
-fn cell_color(m: &MapData, c: &Cell) -> RGBColor {
+pub(super) fn cell_color(m: &MapData, c: &Cell) -> RGBColor {
     match c {
         Cell::NoData => figure::NO_DATA,
         Cell::Diverged => figure::DIVERGED,

@@ -175,6 +175,10 @@ struct OutputToml {
     #[serde(default)]
     #[allow(dead_code)]
     bifurcation: Vec<toml::Value>,
+    /// `report = true/false` (the sweep file parses it).
+    #[serde(default)]
+    #[allow(dead_code)]
+    report: Option<toml::Value>,
 }
 
 /// One `[[output.map]]` table.
@@ -249,12 +253,12 @@ pub fn parse_output(output: Option<toml::Value>) -> Result<Vec<MapSpec>> {
     };
     if let Some((k, v)) = table
         .iter()
-        .find(|(k, _)| !["map", "curve", "bifurcation"].contains(&k.as_str()))
+        .find(|(k, _)| !["map", "curve", "bifurcation", "report"].contains(&k.as_str()))
     {
         return Err(Error::input(
             format!("output.{k}"),
             v,
-            "unknown output key (expected [[output.map]], [[output.curve]] or [[output.bifurcation]])",
+            "unknown output key (expected [[output.map]], [[output.curve]], [[output.bifurcation]] or report = true/false)",
         ));
     }
     if let Some(v) = table.get("map").filter(|v| !v.is_array()) {

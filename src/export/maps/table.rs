@@ -14,6 +14,21 @@ enum ColumnData {
     Text { dict: Vec<String>, codes: Vec<u32> },
 }
 
+/// One column of a [`ResultsTable`], borrowed.
+#[derive(Debug, Clone, Copy)]
+pub enum ColumnView<'a> {
+    /// Numbers, one per row (empty cells NaN); the CSV cell is their shortest round-trip
+    /// decimal (`format!("{v}")`).
+    Num(&'a [f64]),
+    /// Text: the distinct values, and each row's index into them.
+    Text {
+        /// The distinct values.
+        dict: &'a [String],
+        /// One index per row.
+        codes: &'a [u32],
+    },
+}
+
 /// A `results.csv` held column by column (numbers as `f64`, text dictionary-coded), so that maps of
 /// million-row sweeps fit in memory.
 #[derive(Debug, Clone)]
@@ -100,6 +115,15 @@ impl ResultsTable {
             rows: t.rows,
             source: path.to_path_buf(),
         })
+    }
+
+    /// Column `col` as stored: numbers (empty cells NaN), or text as a dictionary and one code
+    /// per row.
+    pub fn column(&self, col: usize) -> ColumnView<'_> {
+        match &self.cols[col] {
+            ColumnData::Num(v) => ColumnView::Num(v),
+            ColumnData::Text { dict, codes } => ColumnView::Text { dict, codes },
+        }
     }
 
     /// The column names in file order.
