@@ -245,8 +245,8 @@ def test_quickstart_report_in_headless_chromium(tmp_path):
     gs = gearsweep_bin()
     run = tmp_path / "quickstart"
     # The quickstart's maps on a coarser grid (a debug build in CI): same file, axes via --set.
-    sets = ["sweep.speed_ratio={ from = 0.3, to = 1.5, steps = 24 }",
-            "sweep.backlash_um={ from = 0.05, to = 50, steps = 12, scale = \"log\" }"]
+    sets = ["sweep.speed_ratio={ from = 0.3, to = 1.5, steps = 16 }",
+            "sweep.backlash_um={ from = 0.05, to = 50, steps = 8, scale = \"log\" }"]
     cmd = [gs, "sweep", "sweeps/quickstart.toml", "--out", str(run), "--backend", "cpu"]
     for s in sets:
         cmd += ["--set", s]
@@ -344,7 +344,7 @@ if __name__ == "__main__":
               f"problems {br.problems()}, requests {[u for u in br.requests() if u != page.as_uri()]}")
         args = sys.argv[3:]
         mi = int(args[args.index("--map") + 1]) if "--map" in args else 0
-        br.eval(f"document.querySelector('#map-{mi}').scrollIntoView({{block: 'start'}}); window.scrollBy(0, -70)")
+        br.eval(f"document.querySelector('#map-{mi}').scrollIntoView({{block: 'start'}}); window.scrollBy(0, -105)")
         if "--hover" in args:
             k = args.index("--hover")
             i, j = int(args[k + 1]), int(args[k + 2])

@@ -201,14 +201,22 @@ fn reproduce_commands_give_the_rows_metrics() {
             args.extend(["--set", s.as_str()]);
         }
         let o = run_ok(&args);
-        let got: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let text = String::from_utf8(o.stdout).unwrap();
+        let got: serde_json::Value = serde_json::from_str(&text).unwrap();
+        // A number's own text (serde_json's f64 parsing is not exact to the last bit).
+        let raw = |name: &str| -> f64 {
+            let key = format!("\"{name}\": ");
+            let at = text.find(&key).unwrap() + key.len();
+            let end = at + text[at..].find([',', '\n', '}']).unwrap();
+            text[at..end].trim().parse().unwrap()
+        };
         let mut compared = 0;
         for (k, name) in header.iter().enumerate() {
             let Some(v) = got.get(name) else { continue };
             let cell = &rows[r][k];
             match v {
-                serde_json::Value::Number(n) => {
-                    assert_eq!(n.as_f64().unwrap(), cell.parse::<f64>().unwrap(), "row {r} {name}")
+                serde_json::Value::Number(_) => {
+                    assert_eq!(raw(name), cell.parse::<f64>().unwrap(), "row {r} {name}")
                 }
                 serde_json::Value::String(s) => assert_eq!(s, cell, "row {r} {name}"),
                 serde_json::Value::Bool(b) => assert_eq!(b.to_string(), *cell, "row {r} {name}"),
