@@ -23,4 +23,3 @@ pub use error::{Error, Result};
 /// The git commit this build came from (`git rev-parse --short=12 HEAD` when it was built, or
 /// the `GEARSWEEP_GIT_COMMIT` environment variable then), where known.
 pub const GIT_COMMIT: Option<&str> = option_env!("GEARSWEEP_GIT_COMMIT");
-

@@ -194,7 +194,7 @@
 
   // ---- maps ----------------------------------------------------------------------------
   var M = D.maps || { grids: [], layers: [], maps: [] };
-  var W = 800, H = 560, L = 80, T = 16, PW = 560, PH = 460;
+  var W = 880, H = 560, L = 80, T = 16, PW = 560, PH = 460;
   function drawMap(host, mi) {
     var m = M.maps[mi], g = M.grids[m.grid];
     var X = axis(g.x), Y = axis(g.y), nx = g.nx, ny = g.ny;
@@ -243,6 +243,7 @@
     svg.appendChild(sv("text", { x: 16, y: T + PH / 2, "text-anchor": "middle", "font-size": 13, transform: "rotate(-90 16 " + (T + PH / 2) + ")" }, g.y.label));
     // Resonance lines, as on the PNG: dashed, labelled.
     var lines = sv("g", { "class": "lines", "pointer-events": "none" });
+    var placed = []; // label anchors so far: a label near one moves a row down (as the PNG's)
     (g.lines || []).forEach(function (ln) {
       ln.segments.forEach(function (seg, si) {
         var pts = seg.map(function (p) { return px(p[0]).toFixed(1) + "," + py(p[1]).toFixed(1); }).join(" ");
@@ -251,6 +252,9 @@
         if (si === 0 && seg.length) {
           var end = ln.on_x ? seg.reduce(function (a, b) { return b[1] > a[1] ? b : a; }) : seg.reduce(function (a, b) { return b[0] > a[0] ? b : a; });
           var tx = ln.on_x ? px(end[0]) + 3 : px(end[0]) - 3, ty = ln.on_x ? T + 12 : py(end[1]) - 4;
+          var w = 6.2 * ln.label.length;
+          while (placed.some(function (p) { return Math.abs(p[1] - ty) < 13 && tx < p[0] + p[2] && p[0] < tx + w; })) ty += 14;
+          placed.push([tx, ty, w]);
           lines.appendChild(sv("text", { x: tx, y: ty, "font-size": 11, "text-anchor": ln.on_x ? "start" : "end", fill: "#fff", stroke: "#000", "stroke-width": 2.5, "paint-order": "stroke" }, ln.label));
         }
       });

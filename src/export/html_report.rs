@@ -38,11 +38,21 @@ pub fn base64(bytes: &[u8]) -> String {
     const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for c in bytes.chunks(3) {
-        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
         out.push(A[(n >> 18) as usize & 63] as char);
         out.push(A[(n >> 12) as usize & 63] as char);
-        out.push(if c.len() > 1 { A[(n >> 6) as usize & 63] as char } else { '=' });
-        out.push(if c.len() > 2 { A[n as usize & 63] as char } else { '=' });
+        out.push(if c.len() > 1 {
+            A[(n >> 6) as usize & 63] as char
+        } else {
+            '='
+        });
+        out.push(if c.len() > 2 {
+            A[n as usize & 63] as char
+        } else {
+            '='
+        });
     }
     out
 }
@@ -83,10 +93,12 @@ pub fn report_html(dir: &Path) -> Result<String> {
 
 fn read_json(path: &Path) -> Result<Option<Value>> {
     match std::fs::read(path) {
-        Ok(b) => serde_json::from_slice(&b).map(Some).map_err(|e| Error::Parse {
-            path: path.into(),
-            message: e.to_string(),
-        }),
+        Ok(b) => serde_json::from_slice(&b)
+            .map(Some)
+            .map_err(|e| Error::Parse {
+                path: path.into(),
+                message: e.to_string(),
+            }),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(Error::io(path, e)),
     }
@@ -142,7 +154,12 @@ fn map_specs(run: &Value, text: Option<&str>) -> Vec<MapSpec> {
         maps::parse_output(out).ok()
     });
     if let Some(m) = from_text {
-        if run.pointer("/sweep/maps").and_then(Value::as_array).map(Vec::len) == Some(m.len()) {
+        if run
+            .pointer("/sweep/maps")
+            .and_then(Value::as_array)
+            .map(Vec::len)
+            == Some(m.len())
+        {
             return m;
         }
     }
@@ -161,7 +178,10 @@ fn map_specs(run: &Value, text: Option<&str>) -> Vec<MapSpec> {
                 .iter()
                 .filter_map(|f| {
                     let a = f.as_array()?;
-                    Some((a.first()?.as_str()?.to_string(), a.get(1)?.as_str()?.to_string()))
+                    Some((
+                        a.first()?.as_str()?.to_string(),
+                        a.get(1)?.as_str()?.to_string(),
+                    ))
                 })
                 .collect();
             Some(spec)
@@ -198,7 +218,13 @@ fn column_json(t: &ResultsTable, col: usize) -> Value {
             let (w, bytes): (u8, Vec<u8>) = if dict.len() <= 256 {
                 (1, codes.iter().map(|&c| c as u8).collect())
             } else if dict.len() <= 65536 {
-                (2, codes.iter().flat_map(|&c| (c as u16).to_le_bytes()).collect())
+                (
+                    2,
+                    codes
+                        .iter()
+                        .flat_map(|&c| (c as u16).to_le_bytes())
+                        .collect(),
+                )
             } else {
                 (4, codes.iter().flat_map(|&c| c.to_le_bytes()).collect())
             };
@@ -354,7 +380,10 @@ fn figures(dir: &Path) -> Vec<(String, String)> {
 fn warnings(run: &Value, t: &ResultsTable) -> Vec<(String, String)> {
     let mut w = vec![];
     let rows = t.len();
-    let diverged = run.get("diverged_rows").and_then(Value::as_u64).unwrap_or(0);
+    let diverged = run
+        .get("diverged_rows")
+        .and_then(Value::as_u64)
+        .unwrap_or(0);
     if diverged > 0 {
         w.push((
             "bad".to_string(),
@@ -389,7 +418,10 @@ fn warnings(run: &Value, t: &ResultsTable) -> Vec<(String, String)> {
         .iter()
         .enumerate()
     {
-        let cr = p.get("contact_ratio").and_then(Value::as_f64).unwrap_or(2.0);
+        let cr = p
+            .get("contact_ratio")
+            .and_then(Value::as_f64)
+            .unwrap_or(2.0);
         if cr < 1.2 {
             w.push((
                 "warn".into(),
@@ -397,7 +429,10 @@ fn warnings(run: &Value, t: &ResultsTable) -> Vec<(String, String)> {
             ));
         }
     }
-    if run.get("continuation").and_then(Value::as_str).is_some_and(|c| c != "none")
+    if run
+        .get("continuation")
+        .and_then(Value::as_str)
+        .is_some_and(|c| c != "none")
         || run
             .pointer("/sweep/continuation")
             .and_then(Value::as_str)
@@ -575,6 +610,9 @@ mod tests {
             assert_eq!(v["a"].as_float(), Some(x), "{t}");
         }
         assert_eq!(toml_text(&json!([20.0, 41.0]), true), "[20, 41]");
-        assert_eq!(toml_text(&json!("pairs/gp1.toml"), false), "\"pairs/gp1.toml\"");
+        assert_eq!(
+            toml_text(&json!("pairs/gp1.toml"), false),
+            "\"pairs/gp1.toml\""
+        );
     }
 }

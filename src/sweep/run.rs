@@ -354,7 +354,9 @@ fn finished_run(
             },
         )?;
     }
-    let report = if n == 1 && (why.is_some() || !dir.join(crate::export::html_report::REPORT_HTML).is_file()) {
+    let report = if n == 1
+        && (why.is_some() || !dir.join(crate::export::html_report::REPORT_HTML).is_file())
+    {
         output::write_report(plan, dir)
     } else {
         None

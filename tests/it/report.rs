@@ -62,7 +62,13 @@ fn column_text(data: &serde_json::Value, name: &str, rows: usize) -> Vec<String>
         .iter()
         .find(|c| c["n"] == name)
         .unwrap_or_else(|| panic!("no column {name}"));
-    let num = |x: f64| if x.is_nan() { String::new() } else { format!("{x}") };
+    let num = |x: f64| {
+        if x.is_nan() {
+            String::new()
+        } else {
+            format!("{x}")
+        }
+    };
     match c["e"].as_str().unwrap() {
         "c" => vec![
             match &c["v"] {
@@ -108,7 +114,15 @@ fn a_sweep_writes_a_self_contained_report_whose_data_are_results_csv() {
     let html = read(&page);
     // Self-contained: nothing the browser would fetch. (The SVG namespace URI is a name.)
     let lower = html.to_lowercase();
-    for bad in ["<link", "src=\"", "src='", "@import", "url(http", "fetch(", "xmlhttprequest"] {
+    for bad in [
+        "<link",
+        "src=\"",
+        "src='",
+        "@import",
+        "url(http",
+        "fetch(",
+        "xmlhttprequest",
+    ] {
         assert!(!lower.contains(bad), "the page holds {bad}");
     }
     let stripped = lower.replace("http://www.w3.org/2000/svg", "");
@@ -116,7 +130,10 @@ fn a_sweep_writes_a_self_contained_report_whose_data_are_results_csv() {
         !stripped.contains("http://") && !stripped.contains("https://"),
         "the page names a URL"
     );
-    assert!(html.contains("default-src 'none'"), "a CSP that forbids requests");
+    assert!(
+        html.contains("default-src 'none'"),
+        "a CSP that forbids requests"
+    );
     // The embedded columns are results.csv, cell for cell.
     let data = page_data(&html);
     let (header, rows) = csv_rows(&out.join("results.csv"));
@@ -130,7 +147,10 @@ fn a_sweep_writes_a_self_contained_report_whose_data_are_results_csv() {
     let m = &data["maps"];
     assert_eq!(m["maps"].as_array().unwrap().len(), 1);
     let g = &m["grids"][0];
-    let (nx, ny) = (g["nx"].as_u64().unwrap() as usize, g["ny"].as_u64().unwrap() as usize);
+    let (nx, ny) = (
+        g["nx"].as_u64().unwrap() as usize,
+        g["ny"].as_u64().unwrap() as usize,
+    );
     assert_eq!((nx, ny), (5, 2));
     let cells: Vec<i32> = b64(g["rows"].as_str().unwrap())
         .chunks(4)
@@ -140,19 +160,35 @@ fn a_sweep_writes_a_self_contained_report_whose_data_are_results_csv() {
     for j in 0..ny {
         for i in 0..nx {
             let r = &rows[cells[j * nx + i] as usize];
-            assert_eq!(r[col("speed_ratio")].parse::<f64>().unwrap(), g["x"]["values"][i].as_f64().unwrap());
-            assert_eq!(r[col("backlash_um")].parse::<f64>().unwrap(), g["y"]["values"][j].as_f64().unwrap());
+            assert_eq!(
+                r[col("speed_ratio")].parse::<f64>().unwrap(),
+                g["x"]["values"][i].as_f64().unwrap()
+            );
+            assert_eq!(
+                r[col("backlash_um")].parse::<f64>().unwrap(),
+                g["y"]["values"][j].as_f64().unwrap()
+            );
             assert_eq!(r[col("load_n_per_mm")], "10");
         }
     }
     // Its own layer first, then the other metrics; colours are 3 bytes per cell.
     let opts = m["maps"][0]["options"].as_array().unwrap();
-    assert_eq!(m["layers"][opts[0].as_u64().unwrap() as usize]["metric"], "dte_pp_um");
+    assert_eq!(
+        m["layers"][opts[0].as_u64().unwrap() as usize]["metric"],
+        "dte_pp_um"
+    );
     let metrics: Vec<&str> = opts
         .iter()
-        .map(|l| m["layers"][l.as_u64().unwrap() as usize]["metric"].as_str().unwrap())
+        .map(|l| {
+            m["layers"][l.as_u64().unwrap() as usize]["metric"]
+                .as_str()
+                .unwrap()
+        })
         .collect();
-    assert!(metrics.contains(&"regime") && metrics.contains(&"dynamic_factor"), "{metrics:?}");
+    assert!(
+        metrics.contains(&"regime") && metrics.contains(&"dynamic_factor"),
+        "{metrics:?}"
+    );
     for l in m["layers"].as_array().unwrap() {
         assert_eq!(b64(l["colors"].as_str().unwrap()).len(), 3 * nx * ny);
     }
@@ -160,11 +196,19 @@ fn a_sweep_writes_a_self_contained_report_whose_data_are_results_csv() {
     let run = &data["run"];
     assert!(run["host"].as_str().is_some_and(|h| !h.is_empty()));
     assert_eq!(data["default_metric"], "dynamic_factor");
-    assert!(html.contains("chunk_lanes = 4"), "the sweep file's text is in the page");
+    assert!(
+        html.contains("chunk_lanes = 4"),
+        "the sweep file's text is in the page"
+    );
 
     // `gearsweep report DIR --out FILE` writes the same page elsewhere.
     let other = dir.path().join("copy.html");
-    let o = run_ok(&["report", out.to_str().unwrap(), "--out", other.to_str().unwrap()]);
+    let o = run_ok(&[
+        "report",
+        out.to_str().unwrap(),
+        "--out",
+        other.to_str().unwrap(),
+    ]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("copy.html"));
     let a = page_data(&read(&other));
     assert_eq!(a["columns"], data["columns"]);
@@ -190,10 +234,18 @@ fn reproduce_commands_give_the_rows_metrics() {
         let mut sets = vec![];
         for a in axes.iter().rev() {
             let vals = a["values"].as_array().unwrap();
-            sets.push(format!("{}={}", a["path"].as_str().unwrap(), vals[rem % vals.len()].as_str().unwrap()));
+            sets.push(format!(
+                "{}={}",
+                a["path"].as_str().unwrap(),
+                vals[rem % vals.len()].as_str().unwrap()
+            ));
             rem /= vals.len();
         }
-        for k in ["steps_per_mesh", "transient_mesh_cycles", "record_mesh_cycles"] {
+        for k in [
+            "steps_per_mesh",
+            "transient_mesh_cycles",
+            "record_mesh_cycles",
+        ] {
             sets.push(format!("integration.{k}={}", sched[k]));
         }
         let mut args = vec!["simulate", file.to_str().unwrap(), "--sweep-base", "--json"];
@@ -252,7 +304,10 @@ fn report_can_be_switched_off_and_bad_input_is_named() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(e.contains("output.report") && e.contains("true or false"), "{e}");
+    assert!(
+        e.contains("output.report") && e.contains("true or false"),
+        "{e}"
+    );
     // `report` of a directory that is not a run.
     let o = gearsweep(&["report", dir.path().to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
@@ -260,7 +315,9 @@ fn report_can_be_switched_off_and_bad_input_is_named() {
     // `simulate --sweep-base` of a case file.
     let o = gearsweep(&[
         "simulate",
-        crate::common::repo("sweeps/paper/fig06.toml").to_str().unwrap(),
+        crate::common::repo("sweeps/paper/fig06.toml")
+            .to_str()
+            .unwrap(),
         "--sweep-base",
     ]);
     assert_eq!(o.status.code(), Some(2));

@@ -124,8 +124,7 @@ pub fn map_views(
                     let mut down = Vec::with_capacity(if g.nslots > 1 { nx * g.ny() } else { 0 });
                     for j in 0..g.ny() {
                         for i in 0..nx {
-                            let at =
-                                |s: usize| g.slot_row(i, j, s).map_or(-1, |r| r as i32);
+                            let at = |s: usize| g.slot_row(i, j, s).map_or(-1, |r| r as i32);
                             up.push(at(0));
                             if g.nslots > 1 {
                                 down.push(at(1));
