@@ -34,6 +34,10 @@ fn outputs(cli: &Cli) -> Vec<PathBuf> {
         Command::Sensitivity(a) => ["png", "svg"]
             .map(|e| a.dir.join(format!("sensitivity_{}.{e}", a.metric)))
             .to_vec(),
+        Command::Report(a) => vec![a
+            .out
+            .clone()
+            .unwrap_or_else(|| a.dir.join(gearsweep::export::html_report::REPORT_HTML))],
         Command::Bench(_) | Command::Devices(_) | Command::Modes(_) => vec![],
     }
 }

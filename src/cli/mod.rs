@@ -9,6 +9,7 @@ pub mod devices;
 pub mod map;
 pub mod merge;
 pub mod modes;
+pub mod report;
 pub mod simulate;
 pub mod stats;
 pub mod stiffness;
@@ -50,6 +51,8 @@ pub enum Command {
     Stats(stats::Args),
     /// Sobol sensitivity indices (first order, total) of a saltelli sweep's sampled keys.
     Sensitivity(stats::SensArgs),
+    /// Write a sweep directory's self-contained HTML report (maps with readouts, worst points).
+    Report(report::Args),
 }
 
 /// How a command that ran to its end finished.
@@ -83,5 +86,6 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Modes(a) => done(modes::run(a)),
         Command::Stats(a) => done(stats::run(a)),
         Command::Sensitivity(a) => done(stats::run_sensitivity(a)),
+        Command::Report(a) => done(report::run(a)),
     }
 }

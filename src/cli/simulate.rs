@@ -24,6 +24,11 @@ pub struct Args {
     /// window, amplitude against mesh order) and spectrum.png into this directory.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// FILE is a sweep file: simulate its base case (the file without [sweep] and [output]),
+    /// each swept key given by `--set` (the commands of a sweep's report.html reproduce a
+    /// point this way).
+    #[arg(long)]
+    pub sweep_base: bool,
     /// Override an input value, e.g. `--set operating.backlash_um=40`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
@@ -62,7 +67,12 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
             gearsweep::io::guard_output("--out", &dir.join(f), &[&args.file])?;
         }
     }
-    let case = Case::resolve(CaseFile::load_with(
+    let load = if args.sweep_base {
+        CaseFile::load_sweep_base
+    } else {
+        CaseFile::load_with
+    };
+    let case = Case::resolve(load(
         &args.file,
         &args.sets,
         &gearsweep::sweep::keys::bare_set_key,

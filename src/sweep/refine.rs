@@ -479,5 +479,6 @@ pub fn run(
         integrate_s,
         total_s: t0.elapsed().as_secs_f64(),
         maps,
+        report: super::output::write_report(plan, dir),
     })
 }

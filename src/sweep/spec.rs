@@ -173,6 +173,8 @@ pub struct SweepFile {
     pub design: Option<DesignInfo>,
     /// Adaptive refinement of a map (`[sweep.refine]`), when asked.
     pub refine: Option<super::refine::RefineSpec>,
+    /// Write `DIR/report.html` at the end of the run (`[output] report`, default true).
+    pub report: bool,
 }
 
 fn bad(key: &str, value: impl std::fmt::Display, rule: impl Into<String>) -> Error {
@@ -557,6 +559,17 @@ impl SweepFile {
                 ));
             }
         }
+        let report = match output.as_ref().and_then(|o| o.get("report")) {
+            None => true,
+            Some(toml::Value::Boolean(b)) => *b,
+            Some(v) => {
+                return Err(Error::input(
+                    "output.report",
+                    v,
+                    "must be true or false (write DIR/report.html at the end of the run)",
+                ))
+            }
+        };
         let (curves, bifurcations) = crate::export::maps::views_spec::parse_views(output.as_ref())?;
         let maps = crate::export::maps::parse_output(output)?;
         Ok(Self {
@@ -573,6 +586,7 @@ impl SweepFile {
             sets: vec![],
             design,
             refine,
+            report,
         })
     }
 }

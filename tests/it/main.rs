@@ -16,6 +16,7 @@ mod helical;
 mod maps;
 mod microgeometry;
 mod parquet;
+mod report;
 mod run_dir;
 mod sampling;
 mod shard_merge;
