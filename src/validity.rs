@@ -143,7 +143,7 @@ mod tests {
     #[test]
     fn check_names_key_value_and_range() {
         let e = check("pair.face_width_mm", 1e-9).unwrap_err().to_string();
-        assert!(e.contains("`pair.face_width_mm` = 1e-9"), "{e}");
+        assert!(e.contains("`pair.face_width_mm` = 0.000000001"), "{e}");
         assert!(e.contains("0.1 <= face_width_mm <= 5000 mm"), "{e}");
         assert!(check("pair.face_width_mm", 12.0).is_ok());
         assert!(check("pair.face_width_mm", f64::NAN).is_err());

@@ -361,6 +361,12 @@ pub fn stats(
     Ok(report)
 }
 
+/// One value of a `--by` axis: the value, the base rows used and the indices there.
+pub type IndicesAt = (f64, usize, Vec<Index>);
+
+/// The Saltelli evaluations of a metric: f(A), f(B) and f(AB_i) per base row.
+type SaltelliColumns = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
+
 /// The result of `sensitivity`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensitivityReport {
@@ -373,7 +379,7 @@ pub struct SensitivityReport {
     /// Without `by`: the base rows used (those with every evaluation finite) and the indices.
     pub all: Option<(usize, Vec<Index>)>,
     /// The `--by` axis and, per value, the rows used and the indices.
-    pub by: Option<(String, Vec<(f64, usize, Vec<Index>)>)>,
+    pub by: Option<(String, Vec<IndicesAt>)>,
     /// The figures written.
     pub figures: Vec<PathBuf>,
 }
@@ -447,7 +453,7 @@ fn blocks(
     n: usize,
     k: usize,
     others: &[String],
-) -> Result<(Vec<f64>, Vec<f64>, Vec<Vec<f64>>)> {
+) -> Result<SaltelliColumns> {
     let mut by_sample = vec![f64::NAN; n * (k + 2)];
     let mut seen = vec![false; n * (k + 2)];
     for &r in rows {

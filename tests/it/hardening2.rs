@@ -353,7 +353,9 @@ fn divergence_is_relative_to_the_lanes_own_scales() {
         )
     };
     let small = case("s.toml", 1.0);
-    let big = case("b.toml", 1e6);
+    // As large as the inputs' validity ranges allow (line load ≤ 1e5 N/mm, STE ≤ 1e4 µm).
+    let scale = 4e3;
+    let big = case("b.toml", scale);
     let unstable = write(
         dir.path(),
         "u.toml",
@@ -372,11 +374,11 @@ fn divergence_is_relative_to_the_lanes_own_scales() {
         assert_eq!(b["converged"], true, "{backend}: {b}");
         let pp = |v: &serde_json::Value| v["dte_pp_um"].as_f64().unwrap();
         assert!(
-            pp(&b) > 1e6,
-            "{backend}: a response beyond the old 1 m test: {b}"
+            pp(&b) > 1e4,
+            "{backend}: a response of centimetres, still converged: {b}"
         );
         assert!(
-            (pp(&b) / pp(&s) / 1e6 - 1.0).abs() < tol,
+            (pp(&b) / pp(&s) / scale - 1.0).abs() < tol,
             "{backend}: {} vs {}",
             pp(&b),
             pp(&s)

@@ -370,7 +370,8 @@ fn map_refuses_to_overwrite_its_input_or_a_run_file() {
         let o = map(&dest);
         code(&o, 2);
         assert!(
-            stderr(&o).contains("is the input results.csv"),
+            stderr(&o).contains("is the input results.csv")
+                || stderr(&o).contains("is an input of this command"),
             "{}",
             text(&o)
         );

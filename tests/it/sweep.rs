@@ -669,8 +669,10 @@ fn resuming_a_finished_run_checks_its_results() {
         &[],
     );
     assert!(!o.status.success());
+    // Refused by the rows check or, first, by the digest the manifest records.
+    let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        String::from_utf8_lossy(&o.stderr).contains("rows"),
+        e.contains("rows") || e.contains("not the file the run wrote"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
@@ -704,4 +706,52 @@ fn pinion_and_wheel_elements_are_two_axes() {
         .map(|c| c.pair.geometry.center_distance_m)
         .collect();
     assert!(aw.windows(2).all(|w| w[0] != w[1]), "{aw:?}");
+}
+
+#[test]
+fn metrics_core_leaves_the_spectrum_empty_and_every_other_column_equal() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = std::fs::read_to_string(fixture("small.toml")).unwrap();
+    let with = |metrics: &str| {
+        src.replace(
+            "[[output.map]]",
+            &format!("[output]\nmetrics = {metrics}\n\n[[output.map]]"),
+        )
+    };
+    let core_file = dir.path().join("core.toml");
+    std::fs::write(&core_file, with("\"core\"")).unwrap();
+    let (all_out, core_out) = (dir.path().join("all"), dir.path().join("core"));
+    ok(&sweep(
+        &fixture("small.toml"),
+        &all_out,
+        &["--backend", "cpu"],
+        &[],
+    ));
+    ok(&sweep(&core_file, &core_out, &["--backend", "cpu"], &[]));
+    let all = rows_as_maps(&all_out.join("results.csv"));
+    let core = rows_as_maps(&core_out.join("results.csv"));
+    assert_eq!(all.len(), core.len());
+    for (a, c) in all.iter().zip(&core) {
+        assert_eq!(a.len(), c.len(), "the same columns");
+        for (k, v) in a {
+            if k.starts_with("dte_amp_order") {
+                assert!(!v.is_empty(), "all: {k} filled");
+                assert_eq!(c[k], "", "core: {k} empty");
+            } else {
+                assert_eq!(&c[k], v, "{k}");
+            }
+        }
+    }
+    // A name that is no metric is refused, naming the key and the value; nothing is written.
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, with("[\"dte_pp_um\", \"bogus\"]")).unwrap();
+    let bad_out = dir.path().join("bad");
+    let o = sweep(&bad, &bad_out, &["--backend", "cpu"], &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("output.metrics[1]") && err.contains("bogus"),
+        "{err}"
+    );
+    assert!(!bad_out.join("results.csv").exists());
 }

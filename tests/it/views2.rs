@@ -290,6 +290,12 @@ fn reductions_in_curves_and_maps_equal_the_grid_reduction() {
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("reduce") && e.contains("backlash_um"), "{e}");
+    // Refused at plan time, so nothing was integrated: the same grid without the curve.
+    assert!(!out.join("results.csv").exists());
+    let text = std::fs::read_to_string(&file).unwrap();
+    let cut = text.find("[[output.curve]]").unwrap();
+    std::fs::write(&file, &text[..cut]).unwrap();
+    ok(&sweep(&file, &out, &[]));
     let results = out.join("results.csv");
     let (rh, rr) = csv(&results);
     let (dc, xc, bc, lc, mc) = (
