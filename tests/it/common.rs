@@ -69,9 +69,9 @@ pub fn run_ok(args: &[&str]) -> Output {
     o
 }
 
-/// `gearsweep sweep FILE --backend cpu --out OUT extra...`, asserting it exits 0. Scheduler
+/// `gearsweep sweep FILE --backend cpu --out OUT extra...`, whatever its exit. Scheduler
 /// variables are not inherited (a test may run inside a Slurm job).
-pub fn sweep_cpu(file: &Path, out: &Path, extra: &[&str]) -> Output {
+pub fn sweep_cpu_output(file: &Path, out: &Path, extra: &[&str]) -> Output {
     let mut c = Command::new(BIN);
     c.arg("sweep")
         .arg(file)
@@ -87,7 +87,12 @@ pub fn sweep_cpu(file: &Path, out: &Path, extra: &[&str]) -> Output {
     ] {
         c.env_remove(k);
     }
-    let o = c.output().expect("run gearsweep");
+    c.output().expect("run gearsweep")
+}
+
+/// [`sweep_cpu_output`], asserting it exits 0.
+pub fn sweep_cpu(file: &Path, out: &Path, extra: &[&str]) -> Output {
+    let o = sweep_cpu_output(file, out, extra);
     assert!(
         o.status.success(),
         "sweep {}: {}\n{}",

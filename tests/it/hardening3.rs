@@ -3,7 +3,7 @@
 //! `--break-lock` never breaks the lock of a live holder on this host, validity ranges of the
 //! inputs, output specs checked at plan time, and the smaller items.
 
-use super::common::{gearsweep, repo, BIN};
+use super::common::{gearsweep, repo};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -65,19 +65,7 @@ fn poincare_sweep(dir: &Path) -> PathBuf {
 }
 
 fn sweep(file: &Path, out: &Path, extra: &[&str]) -> Output {
-    let mut c = Command::new(BIN);
-    c.args(["sweep", s(file), "--backend", "cpu", "--out", s(out)])
-        .args(extra);
-    for k in [
-        "SLURM_ARRAY_TASK_ID",
-        "SLURM_ARRAY_TASK_COUNT",
-        "SLURM_ARRAY_TASK_MIN",
-        "JOB_COMPLETION_INDEX",
-        "GEARSWEEP_SHARD_COUNT",
-    ] {
-        c.env_remove(k);
-    }
-    c.output().unwrap()
+    super::common::sweep_cpu_output(file, out, extra)
 }
 
 // ------------------------------------------------------------ item 1: one output-path guard
