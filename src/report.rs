@@ -45,7 +45,7 @@ pub fn stiffness(
     load_n_per_mm: Option<f64>,
 ) -> Result<StiffnessReport> {
     check_samples(samples)?;
-    let case = CaseFile::load_with(file, sets, &crate::sweep::keys::bare_set_key)?;
+    let case = CaseFile::load_command(file, sets, &crate::sweep::keys::bare_set_key)?;
     stiffness_of(case, samples, load_n_per_mm)
 }
 
@@ -87,11 +87,12 @@ pub fn stiffness_of(
     let lte = match load_n_per_mm {
         None => None,
         Some(w) => {
-            if !w.is_finite() || w < 0.0 {
+            if !w.is_finite() || w <= 0.0 {
                 return Err(Error::input(
                     "--load",
                     w,
-                    "must be a finite number >= 0 [N/mm]",
+                    "must be a finite number > 0 [N/mm] (no load shares nothing: the loaded TE \
+                     and the effective contact ratio need a load)",
                 ));
             }
             let n = table.len();

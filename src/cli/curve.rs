@@ -85,7 +85,7 @@ fn input_file(field: &str, p: &std::path::Path, what: &str) -> gearsweep::Result
 pub fn run(args: Args) -> anyhow::Result<()> {
     maps::output_kind(&args.out).map_err(maps::relabel_cli)?;
     let spec = CurveSpec {
-        x: args.x,
+        x: args.x.clone(),
         metric: args.metric,
         series: args.series,
         filters: filters(&args.filters)?,
@@ -96,7 +96,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .transpose()?,
         name: None,
         log_y: args.log_y,
-        speed_axis: speed_axis(&args.speed_axis)?,
+        speed_axis: maps::check_speed_axis("--speed-axis", speed_axis(&args.speed_axis)?, &args.x)?,
         mode_energy_threshold: args
             .mode_energy_threshold
             .map(|v| maps::check_mode_energy_threshold("--mode-energy-threshold", v))
@@ -121,10 +121,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 pub fn run_bifurcation(args: BifArgs) -> anyhow::Result<()> {
     maps::output_kind(&args.out).map_err(maps::relabel_cli)?;
     let spec = BifurcationSpec {
+        speed_axis: maps::check_speed_axis("--speed-axis", speed_axis(&args.speed_axis)?, &args.x)?,
         x: args.x,
         filters: filters(&args.filters)?,
         name: None,
-        speed_axis: speed_axis(&args.speed_axis)?,
     };
     let results = args.dir.join("results.csv");
     let poincare = args.dir.join(gearsweep::sweep::poincare::POINCARE_CSV);

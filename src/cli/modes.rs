@@ -22,7 +22,7 @@ pub struct Args {
 /// Runs `gearsweep modes`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     // A sweep file's base case (its tables without [sweep] and [output]) has modes too.
-    let mut doc = gearsweep::model::read_toml_value(&args.file)?;
+    let mut doc = gearsweep::model::read_command_file(&args.file)?;
     let swept = doc.as_table_mut().is_some_and(|t| {
         let s = t.remove("sweep").is_some();
         t.remove("output");
@@ -39,15 +39,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         s
     });
     let case = if swept {
-        gearsweep::model::apply_overrides_in(
-            &mut doc,
+        Case::resolve(CaseFile::from_value_with(
+            doc,
+            &args.file,
             &args.sets,
-            Some(&args.file),
             &gearsweep::sweep::keys::bare_set_key,
-        )?;
-        Case::resolve(CaseFile::from_value(doc, &args.file)?)?
+        )?)?
     } else {
-        Case::resolve(CaseFile::load_with(
+        Case::resolve(CaseFile::load_command(
             &args.file,
             &args.sets,
             &gearsweep::sweep::keys::bare_set_key,

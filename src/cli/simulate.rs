@@ -70,7 +70,7 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     let load = if args.sweep_base {
         CaseFile::load_sweep_base
     } else {
-        CaseFile::load_with
+        CaseFile::load_command
     };
     let case = Case::resolve(load(
         &args.file,
@@ -109,6 +109,14 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
         eprintln!(
             "warning: the integration diverged (|x_d| beyond 1e4 times the lane's scale max(static deflection, backlash, STE amplitude, 1 µm), or NaN): the response metrics are null"
         );
+        for h in gearsweep::model::divergence::divergence_hints(
+            &case.pair,
+            case.point.speed_ratio(&case.pair),
+            &case.schedule,
+            &case.lane(),
+        ) {
+            eprintln!("  cause: {h}");
+        }
         return Ok(super::Outcome::Diverged { rows: 1, of: 1 });
     }
     Ok(super::Outcome::Done)

@@ -299,17 +299,28 @@ impl PairGeometry {
             let cos_beta_a = (beta.tan() * ra[i] / r[i]).atan().cos();
             sa_tip[i] = 2.0 * ra[i] * (alpha2[i] - inv(alpha_a)) * cos_beta_a;
             if sa_tip[i] < MIN_TIP_THICKNESS_COEFF * mn {
-                return Err(Error::input(
-                    format!("pair.profile_shift[{i}]"),
-                    x[i],
-                    format!(
-                        "pointed tooth: tip thickness of gear {} is {:.4} mm, below the minimum \
-                         {MIN_TIP_THICKNESS_COEFF}·m = {:.4} mm",
-                        i + 1,
-                        sa_tip[i] * 1e3,
-                        MIN_TIP_THICKNESS_COEFF * mn * 1e3
-                    ),
-                ));
+                // Blame the input that points the tooth: a long addendum (h_aP* > 1) whose
+                // tooth would keep its tip at the standard h_aP* = 1, else the profile shift.
+                let ra_std = r[i] + mn * (1.0 + x[i] - k_applied);
+                let alpha_std = (rb[i] / ra_std.max(rb[i])).acos();
+                let cos_beta_std = (beta.tan() * ra_std / r[i]).atan().cos();
+                let sa_std = 2.0 * ra_std * (alpha2[i] - inv(alpha_std)) * cos_beta_std;
+                let rule = format!(
+                    "pointed tooth: tip thickness of gear {} is {:.4} mm, below the minimum \
+                     {MIN_TIP_THICKNESS_COEFF}·m = {:.4} mm (addendum_coeff = {}, profile_shift[{i}] = {})",
+                    i + 1,
+                    sa_tip[i] * 1e3,
+                    MIN_TIP_THICKNESS_COEFF * mn * 1e3,
+                    spec.addendum_coeff,
+                    x[i]
+                );
+                return Err(
+                    if spec.addendum_coeff > 1.0 && sa_std >= MIN_TIP_THICKNESS_COEFF * mn {
+                        Error::input("pair.addendum_coeff", spec.addendum_coeff, rule)
+                    } else {
+                        Error::input(format!("pair.profile_shift[{i}]"), x[i], rule)
+                    },
+                );
             }
         }
         let clearance = [aw - ra[0] - rf[1], aw - ra[1] - rf[0]];

@@ -54,12 +54,18 @@ impl Case {
     }
 
     /// Warnings about the schedule: a transient shorter than the free response needs to
-    /// decay ([`Schedule::transient_warning`]).
+    /// decay ([`Schedule::transient_warning`]), more Poincaré samples asked than recorded
+    /// ([`Schedule::poincare_note`]).
     pub fn warnings(&self) -> Vec<String> {
         let e = self
             .pair
             .e_fold_cycles(self.point.speed_ratio(&self.pair), self.point.damping_ratio);
-        self.schedule.transient_warning(e).into_iter().collect()
+        let mut w: Vec<String> = self.schedule.transient_warning(e).into_iter().collect();
+        w.extend(
+            self.schedule
+                .poincare_note(self.file.spec.integration.poincare_samples),
+        );
+        w
     }
 
     /// The lane parameters (table index 0).

@@ -161,6 +161,7 @@ fn resolve_system(
         }
         None => blanks(),
     };
+    sys.check_orphans()?;
     if !sys.adds_dofs() {
         if let Some(c) = sys.bearing_clearance_um {
             if let Some(g) = (0..2).find(|&g| c[g] != 0.0) {

@@ -92,6 +92,19 @@ impl Schedule {
         Ok(s)
     }
 
+    /// A note when `integration.poincare_samples` asks for more samples than the record window
+    /// holds: a lane keeps one per mesh cycle of the window and one at its start (R + 1).
+    pub fn poincare_note(&self, asked: Option<u32>) -> Option<String> {
+        let have = self.record_mesh_cycles as usize + 1;
+        match asked {
+            Some(n) if n as usize > have => Some(format!(
+                "integration.poincare_samples = {n}, but the record window of {} mesh cycles holds {have} Poincaré samples (one per cycle and its start): {have} are reported; lengthen integration.record_mesh_cycles for more",
+                self.record_mesh_cycles
+            )),
+            _ => None,
+        }
+    }
+
     /// A warning when the transient is shorter than [`TRANSIENT_E_FOLDS`] e-folds of the
     /// run's slowest free decay: the recorded window may then hold undecayed start-up.
     pub fn transient_warning(&self, slowest_e_fold_cycles: f64) -> Option<String> {

@@ -250,6 +250,21 @@ pub struct CaseFile {
     pub path: PathBuf,
 }
 
+/// Reads the file a command was given (its `FILE` argument): as [`read_toml_value`], with a
+/// missing file an input error naming `FILE`.
+pub fn read_command_file(path: &Path) -> Result<toml::Value> {
+    read_toml_value(path).map_err(|e| match e {
+        Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => Error::input(
+            "FILE",
+            path.display(),
+            format!(
+                "no such file ({source}): give the path of an existing case or sweep file (.toml)"
+            ),
+        ),
+        other => other,
+    })
+}
+
 /// Reads a TOML file into a generic value.
 pub fn read_toml_value(path: &Path) -> Result<toml::Value> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
@@ -500,7 +515,13 @@ impl CaseFile {
     /// resolved by `bare`. A form error (unknown key, wrong type) that only the overrides
     /// cause is blamed on the first `--set` that causes it, not on the file.
     pub fn load_with(path: &Path, sets: &[String], bare: BareKeys) -> Result<Self> {
-        Self::load_doc(read_toml_value(path)?, path, sets, bare)
+        Self::from_value_with(read_toml_value(path)?, path, sets, bare)
+    }
+
+    /// [`CaseFile::load_with`] for the file a command was given: a missing file is an input
+    /// error naming `FILE` ([`read_command_file`]).
+    pub fn load_command(path: &Path, sets: &[String], bare: BareKeys) -> Result<Self> {
+        Self::from_value_with(read_command_file(path)?, path, sets, bare)
     }
 
     /// Reads the base case of a sweep file: the document without its `[sweep]` and `[output]`
@@ -509,7 +530,7 @@ impl CaseFile {
     /// and the run's schedule (`integration.*`), this is the case a sweep integrated at that
     /// point, from the case's initial state (a continuation point starts elsewhere).
     pub fn load_sweep_base(path: &Path, sets: &[String], bare: BareKeys) -> Result<Self> {
-        let mut doc0 = read_toml_value(path)?;
+        let mut doc0 = read_command_file(path)?;
         let Some(t) = doc0.as_table_mut() else {
             return Err(Error::Parse {
                 path: path.into(),
@@ -525,10 +546,17 @@ impl CaseFile {
         }
         t.remove("sweep");
         t.remove("output");
-        Self::load_doc(doc0, path, sets, bare)
+        Self::from_value_with(doc0, path, sets, bare)
     }
 
-    fn load_doc(doc0: toml::Value, path: &Path, sets: &[String], bare: BareKeys) -> Result<Self> {
+    /// Builds a case from the document `doc0` read from `path` with `--set` overrides applied;
+    /// an error that only the overrides cause is blamed on the `--set` that causes it.
+    pub fn from_value_with(
+        doc0: toml::Value,
+        path: &Path,
+        sets: &[String],
+        bare: BareKeys,
+    ) -> Result<Self> {
         let mut doc = doc0.clone();
         apply_overrides_in(&mut doc, sets, Some(path), bare)?;
         blame_sets(

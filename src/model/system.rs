@@ -226,6 +226,48 @@ impl SystemSpec {
                 .is_some_and(|k| k.iter().any(|k| k.is_finite()))
     }
 
+    /// Refuses a damping ratio of an element the drive does not have (it would be ignored): a
+    /// shaft's without its stiffness, the bearings' with both bearings rigid. A drive inertia
+    /// without its shaft is not refused: it is lumped with its gear (a rigid shaft).
+    pub fn check_orphans(&self) -> Result<()> {
+        let orphans = [
+            (
+                "system.input_shaft_damping_ratio",
+                self.input_shaft_damping_ratio,
+                self.input_shaft_stiffness_nm_per_rad,
+                "system.input_shaft_stiffness_nm_per_rad",
+            ),
+            (
+                "system.output_shaft_damping_ratio",
+                self.output_shaft_damping_ratio,
+                self.output_shaft_stiffness_nm_per_rad,
+                "system.output_shaft_stiffness_nm_per_rad",
+            ),
+        ];
+        for (field, v, shaft, shaft_key) in orphans {
+            if let (Some(v), None) = (v, shaft) {
+                return Err(Error::input(
+                    field,
+                    crate::error::num(v),
+                    format!("belongs to a shaft the drive does not have: give {shaft_key} too, or drop {field}"),
+                ));
+            }
+        }
+        if let Some(xi) = self.bearing_damping_ratio {
+            let rigid = self
+                .bearing_stiffness_n_per_um
+                .is_none_or(|k| k.iter().all(|k| k.is_infinite() && *k > 0.0));
+            if rigid {
+                return Err(Error::input(
+                    "system.bearing_damping_ratio",
+                    crate::error::num(xi),
+                    "damps bearings the drive does not have (both rigid): give system.bearing_stiffness_n_per_um too, or drop it",
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Pinion and wheel inertias with the drive inertias of rigid shafts lumped in.
     pub fn lumped_inertia_kg_m2(&self, blanks: [f64; 2]) -> Result<[f64; 2]> {
         let mut j = blanks;
@@ -266,6 +308,7 @@ impl SystemModel {
                 )
             })
         };
+        s.check_orphans()?;
         let motor = match shaft_in {
             Some(k) => {
                 require_positive("system.input_shaft_stiffness_nm_per_rad", k)?;

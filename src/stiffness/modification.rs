@@ -21,10 +21,14 @@
 
 use crate::error::{Error, Result};
 use crate::geometry::PairGeometry;
-use serde::{Deserialize, Serialize};
+use serde::{de, Deserialize, Serialize};
+use std::fmt;
 
 /// A value given once for both gears or as `[pinion, wheel]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+///
+/// Deserialized by hand (not `#[serde(untagged)]`), so a wrong value reads as what was expected
+/// ("a pair [pinion, wheel]", "\"long\" or \"short\"") instead of "did not match any variant".
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum PerGear<T> {
     /// `[pinion, wheel]`.
@@ -44,7 +48,7 @@ impl<T: Copy> PerGear<T> {
 }
 
 /// A relief length: millimetres on the path of contact, or `"long"` / `"short"`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum ReliefLength {
     /// Length on the path of contact \[mm\].
@@ -64,7 +68,7 @@ pub enum NamedLength {
 }
 
 /// The relief shape: C(u) = C·u^p.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ReliefShape {
     /// p = 1.
@@ -72,6 +76,146 @@ pub enum ReliefShape {
     Linear,
     /// p = 2 (tangent to the involute at the start of the relief).
     Parabolic,
+}
+
+/// One TOML scalar, before it is read as an amount or a length.
+enum Scalar {
+    Num(f64),
+    Str(String),
+}
+
+impl<'de> Deserialize<'de> for Scalar {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl de::Visitor<'_> for V {
+            type Value = Scalar;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number or a string")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> std::result::Result<Scalar, E> {
+                Ok(Scalar::Num(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> std::result::Result<Scalar, E> {
+                Ok(Scalar::Num(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> std::result::Result<Scalar, E> {
+                Ok(Scalar::Num(v as f64))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<Scalar, E> {
+                Ok(Scalar::Str(v.to_owned()))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A per-gear value's element type: what one scalar may be.
+trait GearValue: Sized {
+    /// What a value of this type is, for messages.
+    const EXPECTING: &'static str;
+    /// Reads one scalar, or says why it cannot be one.
+    fn from_scalar(s: Scalar) -> std::result::Result<Self, String>;
+}
+
+impl GearValue for f64 {
+    const EXPECTING: &'static str = "a number [µm]";
+    fn from_scalar(s: Scalar) -> std::result::Result<Self, String> {
+        match s {
+            Scalar::Num(v) => Ok(v),
+            Scalar::Str(v) => Err(format!("\"{v}\" is not a number: expected a number [µm]")),
+        }
+    }
+}
+
+impl GearValue for ReliefLength {
+    const EXPECTING: &'static str = "a length [mm] or \"long\" / \"short\"";
+    fn from_scalar(s: Scalar) -> std::result::Result<Self, String> {
+        match s {
+            Scalar::Num(v) => Ok(ReliefLength::Mm(v)),
+            Scalar::Str(v) if v == "long" => Ok(ReliefLength::Named(NamedLength::Long)),
+            Scalar::Str(v) if v == "short" => Ok(ReliefLength::Named(NamedLength::Short)),
+            Scalar::Str(v) => Err(format!(
+                "unknown relief length \"{v}\": expected a length in mm, \"long\" or \"short\""
+            )),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ReliefLength {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        ReliefLength::from_scalar(Scalar::deserialize(d)?).map_err(de::Error::custom)
+    }
+}
+
+impl<'de, T: GearValue> Deserialize<'de> for PerGear<T> {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V<T>(std::marker::PhantomData<T>);
+        impl<'de, T: GearValue> de::Visitor<'de> for V<T> {
+            type Value = PerGear<T>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(
+                    f,
+                    "{} for both gears, or a pair [pinion, wheel]",
+                    T::EXPECTING
+                )
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> std::result::Result<Self::Value, E> {
+                T::from_scalar(Scalar::Num(v))
+                    .map(PerGear::Both)
+                    .map_err(E::custom)
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> std::result::Result<Self::Value, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> std::result::Result<Self::Value, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<Self::Value, E> {
+                T::from_scalar(Scalar::Str(v.to_owned()))
+                    .map(PerGear::Both)
+                    .map_err(E::custom)
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<Self::Value, A::Error> {
+                let mut items = Vec::new();
+                while let Some(s) = seq.next_element::<Scalar>()? {
+                    items.push(T::from_scalar(s).map_err(de::Error::custom)?);
+                }
+                let n = items.len();
+                match <[T; 2]>::try_from(items) {
+                    Ok(pair) => Ok(PerGear::Each(pair)),
+                    Err(_) => Err(de::Error::custom(format!(
+                        "a list of {n} values: expected one value for both gears or a pair [pinion, wheel]"
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(V(std::marker::PhantomData))
+    }
+}
+
+impl<'de> Deserialize<'de> for ReliefShape {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl de::Visitor<'_> for V {
+            type Value = ReliefShape;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("\"linear\" or \"parabolic\"")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<ReliefShape, E> {
+                match v {
+                    "linear" => Ok(ReliefShape::Linear),
+                    "parabolic" => Ok(ReliefShape::Parabolic),
+                    _ => Err(E::custom(format!(
+                        "unknown relief shape \"{v}\": expected \"linear\" or \"parabolic\""
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `[modification]`: profile relief per gear. Amounts in µm, lengths in mm on the path of

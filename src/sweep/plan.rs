@@ -703,6 +703,7 @@ fn resolve_schedule(
     if undamped {
         warnings.extend(schedule.transient_warning(f64::INFINITY));
     }
+    warnings.extend(schedule.poincare_note(file.case_doc_integration()?.poincare_samples));
     Ok((schedule, warnings))
 }
 

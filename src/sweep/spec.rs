@@ -27,7 +27,7 @@
 //! ambiguous and rejected.
 
 use crate::error::{Error, Result};
-use crate::model::{apply_overrides_in, blame_sets, read_toml_value, CaseFile};
+use crate::model::{apply_overrides_in, blame_sets, read_command_file, CaseFile};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
@@ -377,7 +377,7 @@ impl SweepFile {
     /// Reads a sweep file and applies `--set` overrides (which may also address `sweep.*`).
     pub fn load(path: &Path, sets: &[String]) -> Result<Self> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let doc0 = read_toml_value(path)?;
+        let doc0 = read_command_file(path)?;
         let mut doc = doc0.clone();
         let set_paths = apply_overrides_in(&mut doc, sets, Some(path), &bare_set_key)?;
         // A form error that only the overrides cause is blamed on `--set` (the case part is

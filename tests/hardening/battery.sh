@@ -99,6 +99,14 @@ ct modification.tip_relief_um '[modification]\ntip_relief_um = [1, 2, 3]'
 ct modification.relief_shape '[modification]\ntip_relief_um = 10\nrelief_shape = 2'
 ct modification.relief_shape '[modification]\ntip_relief_um = 10\nrelief_shape = "cubic"'
 ct modification.root_relief_length_mm '[modification]\ntip_relief_um = 20\ntip_relief_length_mm = 10\nroot_relief_um = 10\nroot_relief_length_mm = 10'
+ct modification.tip_relief_um '[modification]\ntip_relief_um = [1, 2, 3]'
+ct modification.tip_relief_um '[modification]\ntip_relief_um = "x"'
+ct modification.relief_shape '[modification]\ntip_relief_um = 10\nrelief_shape = "cubic"'
+trial system.input_shaft_damping_ratio - -- "$BIN" simulate "$GP1" --json --set operating.speed_ratio=0.8 --set system.input_shaft_damping_ratio=0.05
+trial system.output_shaft_damping_ratio - -- "$BIN" simulate "$GP1" --json --set operating.speed_ratio=0.8 --set system.output_shaft_damping_ratio=0.05
+trial system.bearing_damping_ratio - -- "$BIN" simulate "$GP1" --json --set operating.speed_ratio=0.8 --set system.bearing_damping_ratio=0.05
+# Divergence (exit 3) must name the input to change.
+ct integration.steps_per_mesh '[integration]\nsteps_per_mesh = 4'
 ct stiffness.mean_n_per_um '[stiffness]\nmodel = "constant"\nmean_n_per_um = 1e300'
 ct stiffness.mean_n_per_um '[stiffness]\nmodel = "constant"\nmean_n_per_um = -1'
 ct stiffness.mean_n_per_um '[stiffness]\nmodel = "constant"'
@@ -165,6 +173,8 @@ sw 'output.map[0].where' '[[output.map]]\nx = "speed_ratio"\ny = "backlash_um"\n
 sw 'output.map[0].y' '[[output.map]]\nx = "speed_ratio"\ny = "speed_ratio"\nmetric = "dte_pp_um"\nwhere = { load_n_per_mm = 10 }'
 sw 'output.bifurcation[0].where' '[[output.bifurcation]]\nx = "speed_ratio"\nwhere = { load_n_per_mm = 33, backlash_um = 5 }'
 sw 'output.bifurcation[0].x' '[[output.bifurcation]]\nx = "bogus"'
+sw 'output.curve[0].speed_axis' '[[output.curve]]\nx = "backlash_um"\nmetric = "dte_pp_um"\nspeed_axis = "rpm"'
+sw 'output.bifurcation[0].speed_axis' '[[output.bifurcation]]\nx = "backlash_um"\nspeed_axis = "rpm"'
 sw 'output.map[0]' '[[output.map]]\nx = "speed_ratio"\ny = "backlash_um"\nmetric = "dte_pp_um"\nwhere = { load_n_per_mm = 10 }\ncolor_min = 5\ncolor_max = 1'
 sw 'output.map' '[[output.map]]\nx = "speed_ratio"'
 sw 'output' '[[output.bogus]]\nx = 1'
@@ -191,6 +201,8 @@ trial --where "$O.csv" -- "$BIN" curve "$R" --x speed_ratio --metric dte_pp_um -
 trial --where "$O.csv" -- "$BIN" curve "$R" --x speed_ratio --metric dte_pp_um --where nonsense --out "$O.csv"
 trial --reduce "$O.csv" -- "$BIN" curve "$R" --x speed_ratio --metric dte_pp_um --reduce median --out "$O.csv"
 trial --speed-axis "$O.csv" -- "$BIN" curve "$R" --x speed_ratio --metric dte_pp_um --speed-axis mph --out "$O.csv"
+trial --speed-axis "$O.csv" -- "$BIN" curve "$R" --x backlash_um --metric dte_pp_um --speed-axis rpm --out "$O.csv"
+trial --speed-axis "$O.csv" -- "$BIN" bifurcation "$RUN" --x backlash_um --speed-axis rpm --out "$O.csv"
 trial --mode-energy-threshold "$O.csv" -- "$BIN" curve "$R" --x speed_ratio --metric dte_pp_um --mode-energy-threshold -0.5 --out "$O.csv"
 trial --out "$O.txt" -- "$BIN" curve "$R" --x speed_ratio --metric dte_pp_um --out "$O.txt"
 trial RESULTS "$O.csv" -- "$BIN" curve /nonexistent.csv --x speed_ratio --metric dte_pp_um --out "$O.csv"

@@ -13,6 +13,7 @@ mod gpu;
 mod hardening2;
 mod hardening3;
 mod helical;
+mod input_messages;
 mod maps;
 mod microgeometry;
 mod parquet;

@@ -76,7 +76,7 @@ pub use resonance::{
 };
 pub use spec::{parse_filter, parse_output, ColorRange, MapSpec};
 pub use table::{ColumnView, ResultsTable};
-pub use views_spec::{BifurcationSpec, CurveSpec, Reduce, SpeedAxis};
+pub use views_spec::{check_speed_axis, BifurcationSpec, CurveSpec, Reduce, SpeedAxis};
 
 use crate::error::{Error, Result};
 use crate::export::figure::{self, DrawResult, Figure, PlotFormat};

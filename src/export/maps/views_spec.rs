@@ -109,6 +109,15 @@ impl SpeedAxis {
         }
     }
 
+    /// The name `speed_axis` takes for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            SpeedAxis::Ratio => "ratio",
+            SpeedAxis::RadS => "rad_s",
+            SpeedAxis::Rpm => "rpm",
+        }
+    }
+
     /// The column shown.
     pub fn column(self) -> &'static str {
         match self {
@@ -273,8 +282,10 @@ pub fn parse_views(output: Option<&toml::Value>) -> Result<(Vec<CurveSpec>, Vec<
                 "mode_energy_threshold",
             ],
         )?;
+        let x = string(&f, &t, "x")?.ok_or_else(|| missing(&f, "x"))?;
         curves.push(CurveSpec {
-            x: string(&f, &t, "x")?.ok_or_else(|| missing(&f, "x"))?,
+            speed_axis: speed_axis_for(&f, &t, &x)?,
+            x,
             metric: string(&f, &t, "metric")?.ok_or_else(|| missing(&f, "metric"))?,
             series: string(&f, &t, "series")?,
             filters: filters(&f, &t)?,
@@ -293,7 +304,6 @@ pub fn parse_views(output: Option<&toml::Value>) -> Result<(Vec<CurveSpec>, Vec<
                     ))
                 }
             },
-            speed_axis: speed_axis(&f, &t)?,
             mode_energy_threshold: match t.get("mode_energy_threshold") {
                 None => None,
                 Some(toml::Value::Float(x)) => Some(*x),
@@ -313,14 +323,36 @@ pub fn parse_views(output: Option<&toml::Value>) -> Result<(Vec<CurveSpec>, Vec<
     let mut bifs = vec![];
     for (f, t) in tables("bifurcation")? {
         known(&f, &t, &["x", "where", "name", "speed_axis"])?;
+        let x = string(&f, &t, "x")?.ok_or_else(|| missing(&f, "x"))?;
         bifs.push(BifurcationSpec {
-            x: string(&f, &t, "x")?.ok_or_else(|| missing(&f, "x"))?,
+            speed_axis: speed_axis_for(&f, &t, &x)?,
+            x,
             filters: filters(&f, &t)?,
             name: string(&f, &t, "name")?,
-            speed_axis: speed_axis(&f, &t)?,
         });
     }
     Ok((curves, bifs))
+}
+
+/// `speed_axis`, refused unless `x` is a speed column (it would be ignored).
+fn speed_axis_for(field: &str, t: &toml::Table, x: &str) -> Result<Option<SpeedAxis>> {
+    check_speed_axis(&format!("{field}.speed_axis"), speed_axis(field, t)?, x)
+}
+
+/// Refuses a speed axis for an `x` that is not a speed column ([`SPEED_AXIS_COLUMNS`]): it
+/// would be ignored. `field` names the option or key in the message.
+pub fn check_speed_axis(field: &str, s: Option<SpeedAxis>, x: &str) -> Result<Option<SpeedAxis>> {
+    match s {
+        Some(a) if !SPEED_AXIS_COLUMNS.contains(&x) => Err(Error::input(
+            field,
+            format!("\"{}\"", a.name()),
+            format!(
+                "applies only to a speed on x ({}); x = \"{x}\" is not one: drop it",
+                SPEED_AXIS_COLUMNS.join(", ")
+            ),
+        )),
+        _ => Ok(s),
+    }
 }
 
 fn known(field: &str, t: &toml::Table, keys: &[&str]) -> Result<()> {
