@@ -4,11 +4,10 @@
 //! Exit codes: 0 done, 1 runtime failure, 2 bad input (or a refused `--out`), 130 interrupted
 //! by SIGINT, SIGTERM or SIGHUP (the directory is resumable).
 
-use gearsweep::integrators::backend::{open_engine, Backend};
+use gearsweep::integrators::backend::Backend;
 use gearsweep::sweep::lock::{shell_quote, DirLock, LOCK_FILE};
 use gearsweep::sweep::output;
 use gearsweep::sweep::parquet::ResultsFormat;
-use gearsweep::sweep::run::estimate;
 use gearsweep::sweep::{run_sweep, Plan, RunOptions, SweepFile};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -23,8 +22,9 @@ pub struct Args {
     /// Output directory: results.csv, run.json, maps/ (and chunks/ while running).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Engine: auto (the GPU engine on a real GPU, the CPU engine when the only adapters are
-    /// CPU-type such as lavapipe or there are none; it says which and why), gpu or cpu.
+    /// Engine: auto (the GPU engine on a real GPU; where the only adapter is CPU-type, such as
+    /// lavapipe, whichever engine integrates this sweep's calibration lanes faster; the CPU
+    /// engine when there is none; it says which and why), gpu or cpu.
     #[arg(long, value_enum, default_value_t = Backend::Auto)]
     pub backend: Backend,
     /// GPU adapter name (substring, case-insensitive).
@@ -78,7 +78,16 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
     let plan = Plan::new(SweepFile::load(&args.file, &args.sets)?)?;
     let shard = gearsweep::sweep::shard::resolve(args.shard)?;
     let shard_ident = gearsweep::sweep::shard::identity(&plan, &shard)?;
-    let (mut engine, note) = open_engine(args.backend, args.adapter.as_deref())?;
+    let gearsweep::sweep::engine_choice::EngineChoice {
+        mut engine,
+        note,
+        estimate: est,
+    } = gearsweep::sweep::engine_choice::open_for_plan(
+        &plan,
+        args.backend,
+        args.adapter.as_deref(),
+        (shard.index, shard.count),
+    )?;
     let plan_s = t0.elapsed().as_secs_f64();
     eprintln!(
         "sweep {}: {} points, {} lanes × {} steps, {} pair table(s), engine {note}",
@@ -100,7 +109,6 @@ pub fn run(args: Args) -> anyhow::Result<super::Outcome> {
             shard_ident.rows
         );
     }
-    let est = estimate(&plan, engine.as_mut(), (shard.index, shard.count))?;
     eprintln!("{est}");
     for w in &plan.warnings {
         eprintln!("warning: {w}");

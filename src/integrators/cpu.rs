@@ -65,6 +65,7 @@ impl Engine for CpuEngine {
 pub fn simd_level() -> &'static str {
     #[cfg(target_arch = "x86_64")]
     {
+        #[cfg(not(debug_assertions))]
         if std::is_x86_feature_detected!("avx512f") {
             return "avx512f";
         }
@@ -101,6 +102,7 @@ macro_rules! cpu_real {
             fn run_blocks(batch: &Batch, ctl: &Control) -> Result<Finals> {
                 #[cfg(target_arch = "x86_64")]
                 {
+                    #[cfg(not(debug_assertions))]
                     if std::is_x86_feature_detected!("avx512f") {
                         return run_blocks::<Lanes<$t, $wide>, 1, Avx512>(batch, ctl);
                     }
@@ -169,7 +171,10 @@ macro_rules! isa {
         }
     };
 }
-#[cfg(target_arch = "x86_64")]
+// Debug and test builds (debug assertions on) leave the AVX-512 instantiations out: the
+// kernel's instantiations are most of the crate's compile time, and an AVX-512 machine runs
+// the AVX2 path there (the vector types' bit-identity tests cover both shapes).
+#[cfg(all(target_arch = "x86_64", not(debug_assertions)))]
 isa!(
     Avx512,
     "AVX-512F (array vectors compiled to zmm instructions).",
@@ -515,22 +520,18 @@ mod tests {
 
     #[test]
     fn vector_types_give_the_scalar_kernels_bits_f64() {
-        let mut others: Vec<(&str, Runner)> = vec![
-            ("Lanes<f64, 2>", run_blocks::<Lanes<f64, 2>, 1, Baseline>),
-            (
-                "Lanes<f64, 8> x 2",
-                run_blocks::<Lanes<f64, 8>, 2, Baseline>,
-            ),
-        ];
+        // The engine's own shapes: the baseline's, AVX2's three F64x4 per block, and (in
+        // release test builds) AVX-512's eight-lane arrays.
+        #[allow(unused_mut)]
+        let mut others: Vec<(&str, Runner)> =
+            vec![("Lanes<f64, 2>", run_blocks::<Lanes<f64, 2>, 1, Baseline>)];
+        #[cfg(not(debug_assertions))]
+        others.push(("Lanes<f64, 8>", run_blocks::<Lanes<f64, 8>, 1, Baseline>));
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
             others.push((
                 "F64x4 x 3 (AVX2)",
                 run_blocks::<super::super::simd::F64x4, 3, Avx2>,
-            ));
-            others.push((
-                "F64x4 x 1 (AVX2)",
-                run_blocks::<super::super::simd::F64x4, 1, Avx2>,
             ));
         } else {
             eprintln!("SKIPPED the AVX2 vectors: this CPU has no AVX2");

@@ -7,6 +7,7 @@
 //! [`lock`] is the writer's lock of an output directory.
 
 pub mod columns;
+pub mod engine_choice;
 pub mod keys;
 pub mod lock;
 pub mod merge;

@@ -633,7 +633,7 @@ fn force_replaces_a_run_of_gearsweeps_files_and_a_changed_plan_gets_the_resume_c
 // ---------------------------------------------------------------- 13: --backend auto
 
 #[test]
-fn auto_prefers_the_cpu_engine_over_cpu_type_adapters_and_says_why() {
+fn auto_calibrates_both_engines_on_a_cpu_type_adapter_and_runs_the_faster() {
     let d = tempfile::tempdir().unwrap();
     let devices = run(&["devices"]);
     let listing = String::from_utf8_lossy(&devices.stdout).into_owned();
@@ -657,11 +657,19 @@ fn auto_prefers_the_cpu_engine_over_cpu_type_adapters_and_says_why() {
     assert!(!e.contains("error:"), "{e}");
     let rj = json(&d.path().join("auto/run.json"));
     if only_cpu_type {
-        assert!(
-            e.contains("engine cpu (auto: the only GPU adapter is CPU-type"),
-            "{e}"
+        // Both engines integrated the calibration lanes; the faster one runs.
+        let rate = |tag: &str| -> f64 {
+            let i = e.find(tag).unwrap_or_else(|| panic!("no {tag:?} in: {e}")) + tag.len();
+            let v = e[i..].split([',', ' ']).next().unwrap();
+            v.parse()
+                .unwrap_or_else(|_| panic!("{v:?} after {tag:?}: {e}"))
+        };
+        let (c, g) = (
+            rate("calibrated on this sweep's lanes: cpu "),
+            rate("(CPU-type) "),
         );
-        assert_eq!(rj["backend"], "cpu");
+        let want = if g > c { "gpu" } else { "cpu" };
+        assert_eq!(rj["backend"], want, "cpu {c:e}, gpu {g:e}: {e}");
         // --backend gpu still runs the shader on it.
         let o = Command::new(BIN)
             .arg("sweep")
