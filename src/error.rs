@@ -60,6 +60,47 @@ impl Error {
         }
     }
 
+    /// A form error of a document `doc` read from `path` (an unknown key, a wrong type), as
+    /// its deserializer `message` says it: an [`Error::Input`] naming the dotted field where
+    /// the message tells it (`… in `operating.load_n_per_mm``; an unknown key is the table's
+    /// path plus the key), the value there and the rule (with the file, `<dict>` for a
+    /// Python dict); else an [`Error::Parse`].
+    pub fn form(path: &std::path::Path, doc: &toml::Value, message: &str) -> Self {
+        let mut lines = message.trim_end().lines();
+        let first = lines.next().unwrap_or("").trim().to_string();
+        let loc = lines
+            .last()
+            .and_then(|l| l.trim().strip_prefix("in `"))
+            .and_then(|l| l.strip_suffix('`'))
+            .map(str::to_string);
+        let unknown = first.strip_prefix("unknown field `").and_then(|r| {
+            let (key, rest) = r.split_once('`')?;
+            Some((
+                key.to_string(),
+                rest.trim_start_matches(',').trim().to_string(),
+            ))
+        });
+        let (field, rule) = match (unknown, loc) {
+            (Some((key, rest)), loc) => (
+                loc.map_or(key.clone(), |l| format!("{l}.{key}")),
+                format!("unknown key; {rest}"),
+            ),
+            (None, Some(loc)) => (loc, first.clone()),
+            (None, None) => {
+                return Error::Parse {
+                    path: path.into(),
+                    message: message.to_string(),
+                }
+            }
+        };
+        let value = lookup(doc, &field).map_or_else(|| "(missing)".to_string(), |v| v.to_string());
+        Error::Input {
+            field,
+            value,
+            rule: format!("{rule} (in {})", path.display()),
+        }
+    }
+
     /// Builds an [`Error::Io`] for `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
@@ -67,6 +108,24 @@ impl Error {
             source,
         }
     }
+}
+
+/// The value at a dotted path (`a.b[1].c`) of a document, where there is one.
+fn lookup<'a>(doc: &'a toml::Value, dotted: &str) -> Option<&'a toml::Value> {
+    let mut v = doc;
+    for part in dotted.split('.') {
+        let (name, idx) = match part.split_once('[') {
+            Some((n, i)) => (n, i.trim_end_matches(']').parse::<usize>().ok()),
+            None => (part, None),
+        };
+        if !name.is_empty() {
+            v = v.get(name)?;
+        }
+        if let Some(i) = idx {
+            v = v.get(i)?;
+        }
+    }
+    Some(v)
 }
 
 /// A number as a message shows it: the shortest round-trip decimal, or scientific notation

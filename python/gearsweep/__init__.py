@@ -176,6 +176,7 @@ def _read_results(out: str, as_arrow: bool):
 def sweep(spec: Spec, *, out: Optional[Union[str, "_os.PathLike[str]"]] = None,
           backend: str = "auto", resume: bool = False, shard: Optional[Tuple[int, int]] = None,
           progress: bool = True, as_arrow: bool = False, format: str = "both",
+          force: bool = False, dry_run: bool = False,
           overrides: Optional[Mapping[str, Any]] = None, **kw: Any):
     """Runs (or with `resume=True` finishes) a design-space sweep and returns its results: a
     pandas.DataFrame (a pyarrow.Table with `as_arrow=True`) with the rows and columns of
@@ -185,7 +186,14 @@ def sweep(spec: Spec, *, out: Optional[Union[str, "_os.PathLike[str]"]] = None,
     `out`: the run directory (results.csv/results.parquet per `format`, run.json, maps/,
     resumable chunks); by default a temporary one that is removed afterwards. `shard=(k, n)`
     runs shard k of n. Ctrl-C stops after dropping the chunk in flight: the directory is
-    resumable (`resume=True`) and KeyboardInterrupt is raised."""
+    resumable (`resume=True`) and KeyboardInterrupt is raised.
+
+    The same job as `gearsweep sweep`: `force=True` replaces what `out` holds (a run of
+    gearsweep's files only; the new run is built beside it and swapped in when complete, so an
+    interruption leaves `out` unchanged), `dry_run=True` plans, estimates and checks the
+    `[[output.*]]` tables, writes nothing and returns a dict (`estimate`, `out`: what `out`
+    holds) instead of a DataFrame; `format` is the CLI's `--format` (`csv`, `parquet`,
+    `both`; the DataFrame is read from results.parquet, which `csv` removes afterwards)."""
     if shard is not None:
         shard = (int(shard[0]), int(shard[1]))
     path, js = _source(spec)
@@ -202,7 +210,9 @@ def sweep(spec: Spec, *, out: Optional[Union[str, "_os.PathLike[str]"]] = None,
     bar = _Progress() if progress else None
     try:
         summary = _json.loads(_gearsweep.sweep(path, js, _sets(overrides, kw), out, backend,
-                                               resume, shard, fmt, bar))
+                                               resume, shard, fmt, bar, None, force, dry_run))
+        if dry_run:
+            return {"estimate": summary["estimate"], "out": summary["out"]}
         if bar is not None:
             bar.close()
             bar = None

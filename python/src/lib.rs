@@ -5,11 +5,13 @@
 
 use gearsweep::integrators::backend::{open_engine, Backend};
 use gearsweep::integrators::Control;
-use gearsweep::model::{Case, CaseFile};
-use gearsweep::sweep::lock::DirLock;
+use gearsweep::case::Case;
+use gearsweep::model::CaseFile;
+use gearsweep::job::{JobOutcome, SweepJob};
 use gearsweep::sweep::parquet::ResultsFormat;
-use gearsweep::sweep::run::OnProgress;
-use gearsweep::sweep::{run_sweep, Plan, RunOptions, SweepFile};
+use gearsweep::sweep::progress::FnProgress;
+use gearsweep::sweep::shard::ShardArg;
+use gearsweep::sweep::SweepFile;
 use numpy::IntoPyArray;
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
@@ -57,8 +59,9 @@ fn source(
             (gearsweep::model::read_toml_value(&p)?, p, bytes)
         }
         (None, Some(j)) => {
-            let cwd = std::env::current_dir().map_err(|e| gearsweep::Error::io(".", e))?;
-            let path = cwd.join("<dict>.toml");
+            // Named `<dict>` in messages; its relative paths resolve against the current
+            // directory (the parent of a bare name is the empty path).
+            let path = PathBuf::from("<dict>");
             let v: serde_json::Value =
                 serde_json::from_str(&j).map_err(|e| gearsweep::Error::Parse {
                     path: path.clone(),
@@ -96,10 +99,10 @@ fn stiffness<'py>(
         .detach(|| {
             let s = source(path, json, &sets)?;
             let case = CaseFile::from_value(s.doc, &s.path)?;
-            gearsweep::report::stiffness_of(case, samples, load_n_per_mm)
+            gearsweep::case::stiffness_of(case, samples, load_n_per_mm)
         })
         .map_err(|e| to_py(py, e))?;
-    let text = serde_json::to_string(&gearsweep::report::stiffness_json(&r))
+    let text = serde_json::to_string(&gearsweep::case::stiffness_json(&r))
         .map_err(|e| to_py(py, json_err(e)))?;
     let t = &r.table;
     let d = PyDict::new(py);
@@ -154,11 +157,11 @@ fn simulate<'py>(
             let (mut engine, note) = open_engine(backend, adapter.as_deref())?;
             let (states, sys) = engine.run_systems(&case.batch(), &Control::default())?;
             let m = case.metrics(&states[0], sys.first());
-            let report = gearsweep::report::simulate_report(&case, &states[0], &m, &note)?;
+            let report = gearsweep::case::simulate_report(&case, &states[0], &m, &note)?;
             let text = serde_json::to_string(&report).map_err(json_err)?;
             Ok((
                 text,
-                gearsweep::report::timeseries(&case, None, timeseries_cycles),
+                gearsweep::case::timeseries(&case, None, timeseries_cycles),
             ))
         })
         .map_err(|e| to_py(py, e))?;
@@ -175,7 +178,7 @@ fn simulate<'py>(
     let names: Vec<&'static str> = ts
         .contact
         .iter()
-        .map(|&c| gearsweep::report::state_name(c))
+        .map(|&c| gearsweep::case::state_name(c))
         .collect();
     d.set_item("contact_code", ts.contact.into_pyarray(py))?;
     Ok((text, d, names))
@@ -193,14 +196,16 @@ fn parse_backend(py: Python<'_>, b: &str) -> PyResult<Backend> {
     }
 }
 
-/// `sweep(path, json, sets, out, backend, resume, shard, format, progress_cb) -> summary JSON`.
+/// `sweep(path, json, sets, out, backend, resume, shard, format, progress_cb, adapter, force,
+/// dry_run) -> summary JSON`: the library's sweep job ([`gearsweep::job::SweepJob`]), as the
+/// CLI's `sweep` runs it (plan, lock, `force` staging, resume, shards, figures).
 ///
-/// The sweep runs on a worker thread (the engine is opened there) while this thread, holding
-/// the GIL only briefly every 100 ms, reports progress and checks for signals: a
-/// KeyboardInterrupt sets the library's cancel flag, the chunk in flight is dropped, the
-/// directory stays resumable and KeyboardInterrupt is raised.
+/// The job runs on a worker thread while this thread, holding the GIL only briefly every
+/// 100 ms, reports progress and checks for signals: a KeyboardInterrupt sets the job's cancel
+/// flag, the chunk in flight is dropped, the directory stays resumable and KeyboardInterrupt
+/// is raised.
 #[pyfunction]
-#[pyo3(signature = (path, json, sets, out, backend="auto", resume=false, shard=None, format="csv", progress=None, adapter=None))]
+#[pyo3(signature = (path, json, sets, out, backend="auto", resume=false, shard=None, format="csv", progress=None, adapter=None, force=false, dry_run=false))]
 #[allow(clippy::too_many_arguments)]
 fn sweep(
     py: Python<'_>,
@@ -214,6 +219,8 @@ fn sweep(
     format: &str,
     progress: Option<Py<PyAny>>,
     adapter: Option<String>,
+    force: bool,
+    dry_run: bool,
 ) -> PyResult<String> {
     let backend = parse_backend(py, backend)?;
     let format = match format {
@@ -227,57 +234,53 @@ fn sweep(
             ))
         }
     };
-    let t0 = std::time::Instant::now();
-    let (plan, shard) = py
+    if force && resume {
+        return Err(to_py(
+            py,
+            gearsweep::Error::input("force", "True", "force=True replaces the run; resume=True finishes it: give one"),
+        ));
+    }
+    let file = py
         .detach(|| -> gearsweep::Result<_> {
             let s = source(path, json, &sets)?;
             let mut file = SweepFile::from_value(s.doc, &s.path)?;
             file.input_sha256 = gearsweep::sweep::spec::hex(&sha2::Sha256::digest(&s.bytes));
             file.sets = sets.clone();
-            let plan = Plan::new(file)?;
-            let arg = shard
-                .map(|(index, count)| gearsweep::sweep::shard::ShardArg::Fixed { index, count });
-            let id = gearsweep::sweep::shard::resolve(arg)?;
-            let ident = gearsweep::sweep::shard::identity(&plan, &id)?;
-            Ok((plan, (id, ident, arg.is_some())))
+            Ok(file)
         })
         .map_err(|e| to_py(py, e))?;
-    let plan_s = t0.elapsed().as_secs_f64();
-    let lock = DirLock::acquire(&out, "out", false).map_err(|e| to_py(py, e))?;
     let cancel = AtomicBool::new(false);
     let done = AtomicU64::new(0);
     let total = AtomicU64::new(0);
-    let (id, ident, sharded) = shard;
+    let tick = |x: u64, t: u64| {
+        done.fetch_add(x, Ordering::Relaxed);
+        total.store(t, Ordering::Relaxed);
+    };
+    let bar = FnProgress(&tick);
+    let job = SweepJob {
+        file,
+        out: out.clone(),
+        backend,
+        adapter,
+        resume,
+        force,
+        break_lock: false,
+        dry_run,
+        stop_after_chunks: None,
+        shard: shard.map(|(index, count)| ShardArg::Fixed { index, count }),
+        format,
+        cancel: &cancel,
+        progress: &bar,
+        say: &|_: &str| {},
+    };
+    // A force=True run replacing a run is built beside it: an interruption leaves out as it was.
+    let staged = force
+        && gearsweep::sweep::output::read_manifest(&out)
+            .ok()
+            .flatten()
+            .is_some();
     let result = std::thread::scope(|scope| -> PyResult<gearsweep::Result<_>> {
-        let worker = scope.spawn(|| -> gearsweep::Result<_> {
-            let (mut engine, note) = open_engine(backend, adapter.as_deref())?;
-            let tick = |x: u64, t: u64| {
-                done.fetch_add(x, Ordering::Relaxed);
-                total.store(t, Ordering::Relaxed);
-            };
-            let opts = RunOptions {
-                out: out.clone(),
-                resume,
-                shard: (id.index, id.count),
-                cancel: Some(&cancel),
-                progress: false,
-                stop_after_chunks: None,
-                backend: engine
-                    .describe()
-                    .split_whitespace()
-                    .next()
-                    .unwrap_or("")
-                    .to_string(),
-                backend_note: format!("{}; {note}", engine.describe()),
-                format,
-                on_progress: Some(OnProgress(&tick)),
-            };
-            let s = run_sweep(&plan, engine.as_mut(), &opts, plan_s)?;
-            if sharded {
-                gearsweep::sweep::shard::record(&out, &ident)?;
-            }
-            Ok((s, note))
-        });
+        let worker = scope.spawn(|| job.run());
         let mut interrupted: Option<PyErr> = None;
         loop {
             let finished = py.detach(|| {
@@ -320,28 +323,42 @@ fn sweep(
             (_, Err(e)) => Ok(Err(e)),
         }
     });
-    drop(lock);
-    let (s, note) = match result? {
-        Ok(x) => x,
+    let s = match result? {
+        Ok(JobOutcome::DryRun { estimate, out }) => {
+            return Ok(serde_json::json!({
+                "dry_run": true,
+                "estimate": estimate.to_string(),
+                "out": out,
+            })
+            .to_string())
+        }
+        Ok(JobOutcome::Done(s)) => s,
         Err(gearsweep::Error::Cancelled) => {
-            return Err(PyKeyboardInterrupt::new_err(format!(
-            "sweep interrupted: the finished chunks are in {}; it is resumable with resume=True",
-            out.display()
-        )))
+            return Err(PyKeyboardInterrupt::new_err(if staged {
+                format!(
+                    "sweep interrupted: {} is unchanged (the force=True run was dropped)",
+                    out.display()
+                )
+            } else {
+                format!(
+                    "sweep interrupted: the finished chunks are in {}; it is resumable with resume=True",
+                    out.display()
+                )
+            }))
         }
         Err(e) => return Err(to_py(py, e)),
     };
     let v = serde_json::json!({
-        "results": s.results,
-        "rows": s.rows,
-        "diverged": s.diverged,
-        "chunks_run": s.chunks_run,
-        "chunks_reused": s.chunks_reused,
-        "lane_steps": s.lane_steps,
-        "integrate_s": s.integrate_s,
-        "total_s": s.total_s,
+        "results": s.run.results,
+        "rows": s.run.rows,
+        "diverged": s.run.diverged,
+        "chunks_run": s.run.chunks_run,
+        "chunks_reused": s.run.chunks_reused,
+        "lane_steps": s.run.lane_steps,
+        "integrate_s": s.run.integrate_s,
+        "total_s": s.run.total_s,
         "maps": s.maps,
-        "engine": note,
+        "engine": s.engine,
     });
     Ok(v.to_string())
 }

@@ -97,6 +97,75 @@ def test_input_error_names_the_field():
         gearsweep.stiffness("/no/such/pair.toml")
 
 
+def test_form_errors_of_dict_and_file_specs_are_input_errors(tmp_path, monkeypatch):
+    # Unknown keys and wrong types name the field, in a dict spec (named `<dict>`, no path
+    # made up) and in a file spec alike.
+    monkeypatch.chdir(SWEEPS)
+    spec = tomllib.loads((SWEEPS / "quickstart.toml").read_text())
+    spec["dynamics"]["bogus"] = 1
+    with pytest.raises(gearsweep.InputError) as e:
+        gearsweep.sweep(spec, backend="cpu", progress=False)
+    assert e.value.field == "dynamics.bogus"
+    assert e.value.value == "1"
+    assert "unknown key" in e.value.rule and "<dict>" in e.value.rule
+    assert "<dict>.toml" not in str(e.value) and str(Path.cwd()) not in str(e.value)
+    spec = tomllib.loads((SWEEPS / "quickstart.toml").read_text())
+    spec["operating"]["load_n_per_mm"] = "ten"
+    with pytest.raises(gearsweep.InputError) as e:
+        gearsweep.sweep(spec, backend="cpu", progress=False)
+    assert e.value.field == "operating.load_n_per_mm"
+    assert e.value.value == '"ten"'
+    f = tmp_path / "case.toml"
+    f.write_text('pair = "%s"\n[operating]\nload_n_per_mm = "ten"\n' % (SWEEPS / "pairs" / "gp1.toml"))
+    with pytest.raises(gearsweep.InputError) as e:
+        gearsweep.simulate(f)
+    assert e.value.field == "operating.load_n_per_mm"
+    assert str(f) in e.value.rule
+    with pytest.raises(gearsweep.InputError) as e:
+        gearsweep.simulate({"pair": str(SWEEPS / "pairs" / "gp1.toml"), "nonsense": {"a": 1}})
+    assert e.value.field == "nonsense"
+
+
+def test_sweep_force_dry_run_and_format_follow_the_cli(tmp_path):
+    out = tmp_path / "run"
+    # dry_run: planned and checked, nothing written.
+    plan = gearsweep.sweep(SMALL, backend="cpu", out=out, dry_run=True, progress=False)
+    assert "does not exist" in plan["out"] and plan["estimate"]
+    assert not out.exists()
+    # A bad [[output.map]] is refused at plan time, by dry_run too.
+    bad = tomllib.loads(SMALL.read_text())
+    bad["output"]["map"][0]["y"] = "nope"
+    with pytest.raises(gearsweep.InputError) as e:
+        gearsweep.sweep(bad, backend="cpu", out=out, dry_run=True, progress=False)
+    assert e.value.field == "output.map[0].y"
+    assert not out.exists()
+    gearsweep.sweep(SMALL, backend="cpu", out=out, format="csv", progress=False)
+    assert (out / "results.csv").is_file() and not (out / "results.parquet").exists()
+    first = (out / "results.csv").read_bytes()
+    # Without force (or resume) an occupied directory is refused, as by the CLI.
+    with pytest.raises(gearsweep.InputError) as e:
+        gearsweep.sweep(SMALL, backend="cpu", out=out, progress=False)
+    assert e.value.field == "--out"
+    # force: the run is replaced (built beside it, swapped in), no staging left behind.
+    (out / "maps").mkdir(exist_ok=True)
+    df = gearsweep.sweep(SMALL, backend="cpu", out=out, force=True, format="parquet",
+                         progress=False)
+    assert len(df) == 20
+    assert (out / "results.parquet").is_file() and not (out / "results.csv").exists()
+    assert not any(p.name.startswith(".run.gearsweep-") for p in tmp_path.iterdir())
+    cli("sweep", SMALL, "--backend", "cpu", "--out", tmp_path / "cli", "--format", "csv")
+    assert (tmp_path / "cli" / "results.csv").read_bytes() == first
+    # force refuses a directory of someone else's files.
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "thesis.tex").write_text("x")
+    with pytest.raises(gearsweep.InputError) as e:
+        gearsweep.sweep(SMALL, backend="cpu", out=other, force=True, progress=False)
+    assert e.value.field == "--force" and "thesis.tex" in e.value.rule
+    with pytest.raises(gearsweep.InputError):
+        gearsweep.sweep(SMALL, backend="cpu", out=out, force=True, resume=True, progress=False)
+
+
 def test_results_parquet_read_by_pyarrow_equals_the_csv(tmp_path):
     cli("sweep", SWEEPS / "quickstart.toml", "--backend", "cpu", "--format", "both",
         "--out", tmp_path / "run")

@@ -105,7 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     input_file("RESULTS", &args.results, "a sweep's results.csv")?;
     gearsweep::io::guard_output("--out", &args.out, &[&args.results])?;
     let t = ResultsTable::read(&args.results)?;
-    let res = gearsweep::sweep::output::resonance_of_run(
+    let res = gearsweep::export::outputs::resonance_of_run(
         args.results.parent().unwrap_or(std::path::Path::new(".")),
     );
     let d = ViewData::curve_with(&t, &spec, &res).map_err(maps::relabel_cli)?;

@@ -67,8 +67,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     gearsweep::io::guard_output("--out", &args.out, &[&args.results])?;
     let table = ResultsTable::read(&args.results)?;
     // The modes of a [system] run, from its run.json (none: the f_n family, as always).
-    let res =
-        gearsweep::sweep::output::resonance_of_run(args.results.parent().unwrap_or(Path::new(".")));
+    let res = gearsweep::export::outputs::resonance_of_run(
+        args.results.parent().unwrap_or(Path::new(".")),
+    );
     for note in maps::draw_map_with(&table, &spec, &args.out, &res).map_err(maps::relabel_cli)? {
         eprintln!("note: {note}");
     }

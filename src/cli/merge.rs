@@ -1,6 +1,7 @@
 //! `gearsweep merge DIR... --out DIR [--file SWEEP.toml]`
 
-use gearsweep::sweep::merge::{merge, MergeOptions};
+use gearsweep::job::merge_job;
+use gearsweep::sweep::merge::MergeOptions;
 use std::path::PathBuf;
 
 /// Arguments of `gearsweep merge`.
@@ -23,34 +24,34 @@ pub struct Args {
     pub format: gearsweep::sweep::parquet::ResultsFormat,
 }
 
-/// Runs `gearsweep merge`.
+/// Runs `gearsweep merge` (the library's [`merge_job`]).
 pub fn run(args: Args) -> anyhow::Result<()> {
-    // A merge refused for its inputs writes nothing: the lock's directory goes again if the
-    // lock created it.
-    let lock = gearsweep::sweep::lock::DirLock::acquire(&args.out, "--out", args.break_lock)?;
-    if let Some(n) = &lock.note {
+    let j = merge_job(
+        &MergeOptions {
+            dirs: args.dirs,
+            out: args.out,
+            file: args.file,
+            format: args.format,
+        },
+        args.break_lock,
+    )?;
+    if let Some(n) = &j.lock_note {
         eprintln!("note: {n}");
     }
-    let s = merge(&MergeOptions {
-        dirs: args.dirs,
-        out: args.out,
-        file: args.file,
-        format: args.format,
-    })?;
-    drop(lock);
+    let s = &j.merge;
     println!(
         "merged {} shard(s) ({}) into {} ({} rows), run.json{}",
         s.shards,
         s.backends.join(", "),
         s.results.display(),
         s.rows,
-        if s.maps.is_empty() {
+        if j.maps.is_empty() {
             String::new()
         } else {
-            format!(", {} map file(s) in maps/", s.maps.len())
+            format!(", {} map file(s) in maps/", j.maps.len())
         }
     );
-    if let Some((p, bytes)) = &s.report {
+    if let Some((p, bytes)) = &j.report {
         println!("wrote {} ({:.1} kB)", p.display(), *bytes as f64 / 1e3);
     }
     Ok(())

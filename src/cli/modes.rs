@@ -1,8 +1,9 @@
 //! `gearsweep modes CASE.toml [--json] [--set KEY=VALUE]`: natural frequencies, mode shapes and
-//! mesh strain-energy fractions of the linearised system ([`gearsweep::report::modes`]); a
+//! mesh strain-energy fractions of the linearised system ([`gearsweep::case::modes`]); a
 //! sweep file gives the modes of its base case.
 
-use gearsweep::model::{system::DEFAULT_MESH_ENERGY_THRESHOLD, Case, CaseFile};
+use gearsweep::case::Case;
+use gearsweep::model::{system::DEFAULT_MESH_ENERGY_THRESHOLD, CaseFile};
 use std::path::PathBuf;
 
 /// Arguments of `gearsweep modes`.
@@ -56,12 +57,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&gearsweep::report::modes(&case))?
+            serde_json::to_string_pretty(&gearsweep::case::modes(&case))?
         );
     } else {
         print!(
             "{}",
-            gearsweep::report::modes_text(&case, DEFAULT_MESH_ENERGY_THRESHOLD)
+            gearsweep::case::modes_text(&case, DEFAULT_MESH_ENERGY_THRESHOLD)
         );
     }
     Ok(())

@@ -1,14 +1,15 @@
 //! `gearsweep simulate CASE.toml [--json] [--out DIR] [--set key=value ...] [--backend ...]`
 
+use gearsweep::case::Case;
+use gearsweep::case::{
+    normal_load, simulate_report, spectrum, state_name, timeseries_window, SimulateReport, Window,
+};
 use gearsweep::error::Error;
 use gearsweep::export::dte_plot::{self, DtePoint};
 use gearsweep::export::spectrum_plot;
 use gearsweep::integrators::backend::{open_engine, Backend};
 use gearsweep::integrators::Control;
-use gearsweep::model::{Case, CaseFile, Metrics};
-use gearsweep::report::{
-    normal_load, simulate_report, spectrum, state_name, timeseries_window, SimulateReport, Window,
-};
+use gearsweep::model::{CaseFile, Metrics};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 

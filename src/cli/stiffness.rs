@@ -1,9 +1,9 @@
 //! `gearsweep stiffness PAIR.toml [--json] [--table OUT.csv] [--plot OUT.png|OUT.svg]
 //! [--load N_PER_MM]`
 
+use gearsweep::case::StiffnessReport;
 use gearsweep::error::Result;
 use gearsweep::export::stiffness_plot::{draw_stiffness_plot_with_lte, plot_format};
-use gearsweep::report::StiffnessReport;
 use gearsweep::stiffness::MAX_PAIRS;
 use std::path::PathBuf;
 
@@ -34,9 +34,9 @@ pub struct Args {
 }
 
 /// Loads the file and computes geometry, table, ISO values, m_e/f_n and, with `--load`, the
-/// loaded TE (no output): [`gearsweep::report::stiffness`].
+/// loaded TE (no output): [`gearsweep::case::stiffness`].
 pub fn compute(args: &Args) -> Result<StiffnessReport> {
-    gearsweep::report::stiffness(&args.file, &args.sets, args.samples, args.load)
+    gearsweep::case::stiffness(&args.file, &args.sets, args.samples, args.load)
 }
 
 /// The human-readable summary.
@@ -214,7 +214,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&gearsweep::report::stiffness_json(&report))?
+            serde_json::to_string_pretty(&gearsweep::case::stiffness_json(&report))?
         );
     } else {
         print!("{}", summary(&report));

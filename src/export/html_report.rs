@@ -299,9 +299,9 @@ fn pair_summary(run: &Value) -> Value {
         &sets,
         &crate::sweep::keys::bare_set_key,
     );
-    match case.and_then(|c| crate::report::stiffness_of(c, 64, None)) {
+    match case.and_then(|c| crate::case::stiffness_of(c, 64, None)) {
         Ok(r) => {
-            let mut j = crate::report::stiffness_json(&r);
+            let mut j = crate::case::stiffness_json(&r);
             if let Some(o) = j.as_object_mut() {
                 o.retain(|_, v| !v.is_array() || v.as_array().is_some_and(|a| a.len() <= 2));
                 o.retain(|_, v| !v.is_object() || v.as_object().is_some_and(|m| m.len() <= 6));
@@ -479,7 +479,7 @@ fn render(dir: &Path) -> Result<(String, usize, usize, usize)> {
     let table = results_table(dir)?;
     let text = input_text(&run);
     let specs = map_specs(&run, text.as_deref());
-    let resonance = crate::sweep::output::resonance_of_run(dir);
+    let resonance = crate::export::outputs::resonance_of_run(dir);
     let (map_metrics, numeric) = metric_choices(&table);
     let maps_json = maps::interactive::map_views(&table, &specs, &resonance, &map_metrics)?;
     let nmaps = specs.len();

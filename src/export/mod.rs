@@ -6,6 +6,7 @@ pub mod dte_plot;
 pub mod figure;
 pub mod html_report;
 pub mod maps;
+pub mod outputs;
 pub mod spectrum_plot;
 pub mod stats_plot;
 pub mod stiffness_plot;

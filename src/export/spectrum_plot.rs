@@ -2,8 +2,8 @@
 //! stem per FFT bin, the integer orders on the grid.
 
 use super::figure::{self, DrawResult, Figure, CONTACT_DRIVE, FONT_FAMILY};
+use crate::case::Spectrum;
 use crate::error::Result;
-use crate::report::Spectrum;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;

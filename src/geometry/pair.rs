@@ -51,6 +51,14 @@ use super::{MaterialSpec, PairSpec};
 use crate::error::{require_positive, Error, Result};
 use std::f64::consts::PI;
 
+/// Most tooth pairs that can be in contact at once (ε_α < 3): the stiffness model's and the
+/// kernels' slot count, checked here against the contact ratio.
+pub const MAX_PAIRS: usize = 3;
+
+/// Largest h_f = r_f/r_int the fillet-foundation stiffness (Sainsot et al. 2004,
+/// `stiffness::fillet`) is fitted for: the smallest bore is d_f/7.
+pub const SAINSOT_H_F_MAX: f64 = 7.0;
+
 /// Smallest normal tip thickness accepted, as a multiple of the module (s_a ≥ 0.2·m, the usual
 /// design limit for hardened gears, e.g. Niemann & Winter). Thinner tips count as pointed teeth.
 pub const MIN_TIP_THICKNESS_COEFF: f64 = 0.2;
@@ -368,14 +376,13 @@ impl PairGeometry {
                  meshing",
             ));
         }
-        if eps >= crate::stiffness::MAX_PAIRS as f64 {
+        if eps >= MAX_PAIRS as f64 {
             return Err(Error::input(
                 "pair",
                 format!("ε_α = {eps:.4}"),
                 format!(
                     "contact ratio must be below {} (at most {} pairs in contact)",
-                    crate::stiffness::MAX_PAIRS,
-                    crate::stiffness::MAX_PAIRS
+                    MAX_PAIRS, MAX_PAIRS
                 ),
             ));
         }
@@ -392,8 +399,8 @@ impl PairGeometry {
                                 "must be a finite number > 0 (the stiffness model holds the gear at \
                                  its bore; for a solid gear give the shaft seat, at least d_f/{} = \
                                  {:.3} mm)",
-                                crate::stiffness::fillet::SAINSOT_H_F_MAX,
-                                2e3 * rf[i] / crate::stiffness::fillet::SAINSOT_H_F_MAX
+                                SAINSOT_H_F_MAX,
+                                2e3 * rf[i] / SAINSOT_H_F_MAX
                             ),
                         ));
                     }

@@ -551,10 +551,10 @@ impl CaseFile {
                 ),
             });
         }
-        let spec: CaseSpec = doc.try_into().map_err(|e: toml::de::Error| Error::Parse {
-            path: path.into(),
-            message: e.to_string(),
-        })?;
+        let spec: CaseSpec = doc
+            .clone()
+            .try_into()
+            .map_err(|e: toml::de::Error| Error::form(path, &doc, &e.to_string()))?;
         let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Ok(Self {
             spec,

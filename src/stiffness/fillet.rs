@@ -65,8 +65,9 @@ pub const SAINSOT_COEFFS: [[f64; 6]; 4] = [
 /// (z ≳ 86 for the standard rack) are evaluated at this value (see "Validity domain" above).
 pub const SAINSOT_THETA_F_MIN: f64 = 0.035;
 
-/// Largest h_f = r_f/r_int accepted (the smallest bore is d_f/7; see "Validity domain" above).
-pub const SAINSOT_H_F_MAX: f64 = 7.0;
+/// Largest h_f = r_f/r_int accepted (the smallest bore is d_f/7; see "Validity domain" above);
+/// defined with the geometry that checks the bore.
+pub use crate::geometry::SAINSOT_H_F_MAX;
 
 /// Smallest h_f = r_f/r_int accepted (the largest bore is 0.8·d_f, a rim of 0.1·d_f; see
 /// "Validity domain" above).

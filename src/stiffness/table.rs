@@ -13,8 +13,9 @@ use super::cycle_csv::{check_uniform_phases, periodic_lerp, read_columns, Column
 use crate::error::{Error, Result};
 use std::path::Path;
 
-/// Most tooth pairs that can be in contact at once (ε_α < 3).
-pub const MAX_PAIRS: usize = 3;
+/// Most tooth pairs that can be in contact at once (ε_α < 3); defined with the geometry that
+/// checks it.
+pub use crate::geometry::MAX_PAIRS;
 
 /// CSV header written and expected by [`MeshStiffnessTable::write_csv`] / [`read_csv`](MeshStiffnessTable::read_csv).
 pub const CSV_HEADER: [&str; 6] = [

@@ -112,10 +112,15 @@ pub struct MergeSummary {
     pub shards: usize,
     /// Backends that computed the shards (sorted, distinct).
     pub backends: Vec<String>,
-    /// Map files written.
-    pub maps: Vec<PathBuf>,
-    /// `report.html` and its size in bytes, when written.
-    pub report: Option<(PathBuf, usize)>,
+    /// The table the figures read (the merged results.csv); the caller draws them (the sweep
+    /// layer draws nothing).
+    pub figures_table: PathBuf,
+    /// A file the caller removes once the figures are drawn (results.csv of a Parquet-only
+    /// merge).
+    pub scratch: Option<PathBuf>,
+    /// The plan re-made from the shards' file (what the figures are drawn for).
+    #[serde(skip)]
+    pub plan: Box<Plan>,
 }
 
 struct Shard {
@@ -603,28 +608,19 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
     let dirs: Vec<&Path> = shards.iter().map(|s| s.dir.as_path()).collect();
     super::poincare::merge_shards(&plan, &dirs, &opts.out)?;
     let write_s = tw.elapsed().as_secs_f64();
-    let tm = Instant::now();
-    let mut maps = output::draw_maps(
-        &results,
-        &plan.file.maps,
-        &opts.out.join("maps"),
-        &output::resonance(&plan),
-    )?;
-    maps.extend(output::draw_views(&plan, &opts.out)?);
-    let maps_s = tm.elapsed().as_secs_f64();
-    let results = if opts.format.parquet() {
+    let figures_table = results.clone();
+    let (results, scratch) = if opts.format.parquet() {
         let pq = opts.out.join(super::parquet::RESULTS_PARQUET);
         super::parquet::write_from_csv(&results, &pq)?;
         if opts.format.csv() {
-            results
+            (results, None)
         } else {
-            std::fs::remove_file(&results).map_err(|e| Error::io(&results, e))?;
-            pq
+            (pq, Some(results))
         }
     } else {
-        results
+        (results, None)
     };
-    let (run, backends) = merged_run_json(&plan, &shards, rows, write_s, maps_s, t0);
+    let (run, backends) = merged_run_json(&plan, &shards, rows, write_s, 0.0, t0);
     let text = serde_json::to_string_pretty(&run).map_err(|e| Error::Other(e.to_string()))?;
     crate::io::write_atomic(&opts.out.join("run.json"), text.as_bytes())?;
     let m = &shards[0].manifest;
@@ -642,17 +638,23 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeSummary> {
             done: vec![],
             rows,
             complete: true,
-            files: output::final_digests(&opts.out, &output::FINAL_FILES)?,
+            files: output::final_digests(
+                &opts.out,
+                &output::FINAL_FILES
+                    .into_iter()
+                    .filter(|f| scratch.is_none() || *f != super::parquet::RESULTS_CSV)
+                    .collect::<Vec<_>>(),
+            )?,
         },
     )?;
-    let report = output::write_report(&plan, &opts.out);
     Ok(MergeSummary {
         results,
         rows,
         shards: n,
         backends,
-        maps,
-        report,
+        figures_table,
+        scratch,
+        plan: Box::new(plan),
     })
 }
 

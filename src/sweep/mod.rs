@@ -14,6 +14,7 @@ pub mod output;
 pub mod parquet;
 pub mod plan;
 pub mod poincare;
+pub mod progress;
 pub mod refine;
 pub mod run;
 pub mod sampling;
@@ -22,4 +23,4 @@ pub mod spec;
 
 pub use plan::{partition, Direction, Plan, Unit};
 pub use run::{run_sweep, RunOptions, RunSummary};
-pub use spec::{Continuation, MapSpec, SweepFile};
+pub use spec::{Continuation, SweepFile};

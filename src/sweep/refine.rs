@@ -257,7 +257,6 @@ pub fn run(
     let dir = &opts.out;
     let mut header = columns(plan);
     header.push(REFINE_LEVEL.into());
-    output::check_maps(&plan.file.maps, &header)?;
     let find = |w: &str| {
         plan.axes
             .iter()
@@ -438,14 +437,6 @@ pub fn run(
     crate::io::write_atomic(&results, &csv_bytes(&header, &evaluated)?)?;
     let fine_path = dir.join("results_fine.csv");
     crate::io::write_atomic(&fine_path, &csv_bytes(&header, &fine)?)?;
-    let t_maps = Instant::now();
-    let maps = output::draw_maps(
-        &fine_path,
-        &plan.file.maps,
-        &dir.join("maps"),
-        &output::resonance(plan),
-    )?;
-    let maps_s = t_maps.elapsed().as_secs_f64();
     let run_json = serde_json::json!({
         "gearsweep_version": env!("CARGO_PKG_VERSION"),
         "file": plan.file.path,
@@ -464,7 +455,7 @@ pub fn run(
         "rows": evaluated.len(),
         "diverged_rows": diverged,
         "lane_steps": lane_steps,
-        "timings_s": { "plan": plan_s, "integrate": integrate_s, "maps": maps_s, "total": plan_s + t0.elapsed().as_secs_f64() },
+        "timings_s": { "plan": plan_s, "integrate": integrate_s, "maps": 0.0, "total": plan_s + t0.elapsed().as_secs_f64() },
     });
     let text = serde_json::to_string_pretty(&run_json).map_err(|e| Error::Other(e.to_string()))?;
     crate::io::write_atomic(&dir.join("run.json"), text.as_bytes())?;
@@ -478,7 +469,8 @@ pub fn run(
         lane_steps,
         integrate_s,
         total_s: t0.elapsed().as_secs_f64(),
-        maps,
-        report: super::output::write_report(plan, dir),
+        figures_due: true,
+        figures_table: fine_path,
+        scratch: None,
     })
 }

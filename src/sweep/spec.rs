@@ -140,10 +140,6 @@ pub struct Axis {
     pub sampled: bool,
 }
 
-/// A `[[output.map]]` table is a [`crate::export::maps::MapSpec`]: one heatmap of `metric`
-/// over (`x`, `y`), other axes fixed by `where = { backlash_um = 40, direction = "up" }`.
-pub use crate::export::maps::MapSpec;
-
 /// A parsed sweep file.
 #[derive(Debug, Clone)]
 pub struct SweepFile {
@@ -157,12 +153,10 @@ pub struct SweepFile {
     pub continuation: Continuation,
     /// Lanes (continuation: lines) per chunk, when given.
     pub chunk_lanes: Option<usize>,
-    /// The maps to draw.
-    pub maps: Vec<MapSpec>,
-    /// The frequency-response curves to draw (`[[output.curve]]`).
-    pub curves: Vec<crate::export::maps::CurveSpec>,
-    /// The bifurcation diagrams to draw (`[[output.bifurcation]]`).
-    pub bifurcations: Vec<crate::export::maps::BifurcationSpec>,
+    /// The `[output]` table as written (after `--set`): its figure tables (`[[output.map]]`,
+    /// `[[output.curve]]`, `[[output.bifurcation]]`) are the export layer's to parse
+    /// (`export::outputs::OutputSpecs`); the sweep reads only `metrics` and `report`.
+    pub output: Option<toml::Value>,
     /// The accumulator groups the lanes integrate (`[output] metrics`: default all).
     pub metrics: crate::model::layout::MetricGroups,
     /// SHA-256 of the file's bytes (hex).
@@ -570,17 +564,13 @@ impl SweepFile {
                 ))
             }
         };
-        let (curves, bifurcations) = crate::export::maps::views_spec::parse_views(output.as_ref())?;
-        let maps = crate::export::maps::parse_output(output)?;
         Ok(Self {
-            curves,
-            bifurcations,
+            output,
             path: path.into(),
             case_doc: doc,
             axes,
             continuation,
             chunk_lanes,
-            maps,
             metrics,
             input_sha256: String::new(),
             sets: vec![],
@@ -954,7 +944,11 @@ mod tests {
 
     #[test]
     fn maps_parse_and_reject_unknown_keys() {
-        let f = parse(
+        // The sweep keeps [output] as written; the export layer parses its figure tables.
+        let figures = |src: &str| {
+            crate::export::outputs::OutputSpecs::parse(parse(src).unwrap().output.as_ref())
+        };
+        let f = figures(
             "[sweep]\nbacklash_um = [1]\n[[output.map]]\nx = \"speed_ratio\"\ny = \"backlash_um\"\nmetric = \"dte_pp_um\"\nwhere = { load_n_per_mm = 50, direction = \"up\" }\n",
         )
         .unwrap();
@@ -965,7 +959,7 @@ mod tests {
                 ("load_n_per_mm".into(), "50".into())
             ]
         );
-        let e = parse("[sweep]\nbacklash_um = [1]\n[[output.map]]\nx = \"a\"\ny = \"b\"\nmetric = \"c\"\ncolour = 1\n").unwrap_err();
+        let e = figures("[sweep]\nbacklash_um = [1]\n[[output.map]]\nx = \"a\"\ny = \"b\"\nmetric = \"c\"\ncolour = 1\n").unwrap_err();
         assert!(e.to_string().contains("output.map[0].colour"), "{e}");
     }
 }

@@ -11,7 +11,7 @@ use gearsweep::integrators::gpu::context::GpuContext;
 use gearsweep::integrators::gpu::kernel::{
     shader_source, SYSTEM_PARAMS_F32_BYTES, SYSTEM_STATE_F32_BYTES, UNIFORM_TABLE_VEC4S,
 };
-use gearsweep::integrators::gpu::runner::{plan, BatchLimits, LOOP_ITERATION_BUDGET};
+use gearsweep::integrators::gpu::runner::{dispatch_plan, BatchLimits, LOOP_ITERATION_BUDGET};
 use gearsweep::integrators::gpu::{GpuEngine, GpuOptions, TableMemory};
 use gearsweep::integrators::{Batch, Control, Engine};
 use gearsweep::model::layout::{
@@ -248,7 +248,7 @@ fn plan_pads_table_groups_and_respects_limits() {
         max_chunk_steps: None,
         uniform_table_bytes: None,
     };
-    let p = plan(&batch, &limits).unwrap();
+    let p = dispatch_plan(&batch, &limits).unwrap();
     // Every input lane appears once; groups are padded to multiples of 32.
     let mut seen: Vec<usize> = p.lanes.iter().flatten().copied().collect();
     seen.sort();
@@ -327,7 +327,7 @@ fn plan_groups_lanes_by_table_and_coordinates() {
         max_chunk_steps: None,
         uniform_table_bytes: None,
     };
-    let p = plan(&batch, &limits).unwrap();
+    let p = dispatch_plan(&batch, &limits).unwrap();
     let mut seen: Vec<usize> = p.lanes.iter().flatten().copied().collect();
     seen.sort();
     assert_eq!(seen, (0..300).collect::<Vec<_>>());
@@ -354,7 +354,7 @@ fn plan_groups_lanes_by_table_and_coordinates() {
     }
     let mut bad = batch.clone();
     bad.systems[7].dof = 6;
-    assert!(plan(&bad, &limits).is_err(), "6 coordinates");
+    assert!(dispatch_plan(&bad, &limits).is_err(), "6 coordinates");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -738,7 +738,7 @@ fn a_million_lanes_in_a_2d_grid_and_several_batches() {
     };
     let limits = *gpu.limits();
     assert!(n > 65_535 * limits.workgroup_size as usize);
-    let p = plan(&batch, &limits).unwrap();
+    let p = dispatch_plan(&batch, &limits).unwrap();
     eprintln!(
         "million lanes: {} batches of ≤ {} lanes (storage binding {} B), grid {:?}",
         p.batches.len(),
@@ -814,7 +814,7 @@ fn many_tables_small_batches_and_input_order() {
         systems: Vec::new(),
         groups: Default::default(),
     };
-    assert!(plan(&batch, gpu.limits()).unwrap().batches.len() >= 8);
+    assert!(dispatch_plan(&batch, gpu.limits()).unwrap().batches.len() >= 8);
     let got = gpu.run(&batch, &Control::default()).unwrap();
     let cpu = cpu64(&batch);
     for (i, (c, g)) in cpu.iter().zip(&got).enumerate() {
@@ -1050,7 +1050,7 @@ const SYSTEMS: [(&str, &str, u32); 7] = [
 
 /// GP1 (`sweeps/pairs/gp1.toml`) at 10 N/mm, ξ = 0.05, 20 µm backlash and a 0.5 µm harmonic
 /// STE (a lane may change it), with `[system]` body `system` (none when empty), loaded through `Case::load`.
-fn system_case(dir: &std::path::Path, name: &str, system: &str) -> gearsweep::model::Case {
+fn system_case(dir: &std::path::Path, name: &str, system: &str) -> gearsweep::case::Case {
     let pair = super::common::repo("sweeps/pairs/gp1.toml");
     let mut toml = format!(
         "pair = {:?}\n\
@@ -1065,7 +1065,7 @@ fn system_case(dir: &std::path::Path, name: &str, system: &str) -> gearsweep::mo
     }
     let path = dir.join(format!("{}.toml", name.replace([' ', ','], "_")));
     std::fs::write(&path, toml).unwrap();
-    gearsweep::model::Case::load(&path, &[]).unwrap_or_else(|e| panic!("{name}: {e}"))
+    gearsweep::case::Case::load(&path, &[]).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 /// A batch of every [`SYSTEMS`] variant (variant v on table v mod 2, both GP1's) at each speed

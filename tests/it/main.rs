@@ -4,25 +4,26 @@
 
 mod common;
 
+mod accumulators;
+mod cli_inputs;
 mod cli_simulate;
 mod cli_stiffness;
 mod convergence;
 mod dynamics;
+mod export_views;
 mod geometry;
 mod gpu;
-mod hardening2;
-mod hardening3;
 mod helical;
+mod layers;
 mod maps;
 mod microgeometry;
 mod parquet;
 mod report;
 mod run_dir;
+mod run_integrity;
 mod sampling;
 mod shard_merge;
+mod simulate_spectrum;
 mod stiffness;
 mod sweep;
 mod system;
-mod views;
-mod views2;
-mod views3;

@@ -810,6 +810,7 @@ fn a_fixed_colour_range_puts_the_up_and_down_maps_on_one_scale() {
 fn hysteresis_sweep_draws_up_and_down_on_one_colour_scale() {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/hysteresis_up_down.toml");
     let f = gearsweep::sweep::SweepFile::load(&file, &[]).unwrap();
+    let f = gearsweep::export::outputs::OutputSpecs::parse(f.output.as_ref()).unwrap();
     let by_dir = |d: &str| {
         f.maps
             .iter()

@@ -1,9 +1,10 @@
 //! End-to-end tests of `gearsweep sweep` through the real binary, plus library tests of the
 //! plan (shards, structural axes) and of continuation against single-case runs.
 
+use gearsweep::case::Case;
 use gearsweep::integrators::cpu::CpuEngine;
 use gearsweep::integrators::{Control, Engine};
-use gearsweep::model::{apply_overrides, read_toml_value, Case, CaseFile, Regime};
+use gearsweep::model::{apply_overrides, read_toml_value, CaseFile, Regime};
 use gearsweep::sweep::{Plan, SweepFile};
 use std::collections::HashMap;
 use std::path::Path;
@@ -532,7 +533,9 @@ fn shipped_sweeps_parse_and_plan() {
         let plan = Plan::new(SweepFile::load(&p, &sets).unwrap())
             .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         let cols = gearsweep::sweep::output::columns(&plan);
-        gearsweep::sweep::output::check_maps(&plan.file.maps, &cols)
+        let specs = gearsweep::export::outputs::OutputSpecs::of(&plan)
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        gearsweep::export::outputs::check_header(&specs, &cols)
             .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         assert!(plan.rows() >= 100, "{}", p.display());
     }

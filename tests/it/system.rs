@@ -2,13 +2,14 @@
 //! independent eigen-solution, energy conservation of the integrated system, the reduction to
 //! the SDOF, and the input rules.
 
+use gearsweep::case::Case;
 use gearsweep::integrators::cpu::CpuEngine;
 use gearsweep::integrators::kernel::{self, BlockParams, BlockSystem};
 use gearsweep::integrators::{Control, Engine};
 use gearsweep::model::layout::{SystemParams, MAX_DOF};
 use gearsweep::model::modes::modal_analysis;
 use gearsweep::model::system::{Dof, Element, ElementModel, SystemModel};
-use gearsweep::model::{Case, CaseFile};
+use gearsweep::model::CaseFile;
 use std::f64::consts::PI;
 
 fn case(text: &str) -> gearsweep::Result<Case> {

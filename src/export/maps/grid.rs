@@ -2,7 +2,7 @@
 //! hysteresis map, the direction), the check that no cell holds two different rows, and the
 //! value of each cell.
 
-use super::labels::{column_info, ColumnKind};
+use super::labels::{plot_column, Drawn};
 use super::spec::MapSpec;
 use super::table::{distinct_values, find_value, fmt_num, list_values, ResultsTable};
 use super::HYSTERESIS_PREFIX;
@@ -86,7 +86,7 @@ impl Columns {
 
 /// Whether the metric is drawn as categories: by its column's kind, or because it holds text.
 pub(super) fn is_categorical(t: &ResultsTable, cols: &Columns, metric: &Metric) -> bool {
-    column_info(&metric.name).kind == ColumnKind::Categorical || !t.is_numeric(cols.metric)
+    plot_column(&metric.name).kind == Drawn::Categorical || !t.is_numeric(cols.metric)
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -4,7 +4,7 @@
 
 /// How a column's values are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ColumnKind {
+pub enum Drawn {
     /// A continuous number: the viridis colour bar.
     Number,
     /// Named or counted states (`regime`; `period`, an integer, 0 = none/chaotic): fixed colours
@@ -14,11 +14,11 @@ pub enum ColumnKind {
 
 /// What a plot shows for a column.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct ColumnInfo {
+pub struct PlotColumn {
     /// Axis/colour-bar label with units: `backlash_um` → `"backlash δ [µm]"`.
     pub label: String,
     /// How its values are drawn.
-    pub kind: ColumnKind,
+    pub kind: Drawn,
 }
 
 /// The label and kind of a column (a dotted name such as `operating.load_n_per_mm` is known by
@@ -26,28 +26,28 @@ pub struct ColumnInfo {
 /// integer response metrics (`period`, 0 = none), are drawn as categories. Names the registry
 /// does not know (foreign CSV files) get a label derived from the unit suffix
 /// (`tip_relief_um` → `"tip relief [µm]"`) and the numeric kind.
-pub fn column_info(name: &str) -> ColumnInfo {
+pub fn plot_column(name: &str) -> PlotColumn {
     use crate::model::columns::ColumnKind as Data;
     let base = name.rsplit('.').next().unwrap_or(name);
     match crate::sweep::columns::lookup(base) {
-        Some(c) => ColumnInfo {
+        Some(c) => PlotColumn {
             label: c.label.to_string(),
             kind: match c.kind {
-                Data::Categorical(_) | Data::Text | Data::Boolean => ColumnKind::Categorical,
-                Data::Integer if crate::model::is_response_metric(base) => ColumnKind::Categorical,
-                Data::Integer | Data::Number => ColumnKind::Number,
+                Data::Categorical(_) | Data::Text | Data::Boolean => Drawn::Categorical,
+                Data::Integer if crate::model::is_response_metric(base) => Drawn::Categorical,
+                Data::Integer | Data::Number => Drawn::Number,
             },
         },
-        None => ColumnInfo {
+        None => PlotColumn {
             label: label_from_suffix(base),
-            kind: ColumnKind::Number,
+            kind: Drawn::Number,
         },
     }
 }
 
 /// Axis/colour-bar label of a column, with units: `backlash_um` → `"backlash δ [µm]"`.
 pub fn column_label(name: &str) -> String {
-    column_info(name).label
+    plot_column(name).label
 }
 
 /// The label without units, for titles: `"speed ratio Ω"`, `"backlash δ"`.
@@ -97,9 +97,9 @@ mod tests {
 
     #[test]
     fn regime_and_period_are_categorical() {
-        assert_eq!(column_info("regime").kind, ColumnKind::Categorical);
-        assert_eq!(column_info("period").kind, ColumnKind::Categorical);
-        assert_eq!(column_info("dte_pp_um").kind, ColumnKind::Number);
-        assert_eq!(column_info("new_metric_hz").kind, ColumnKind::Number);
+        assert_eq!(plot_column("regime").kind, Drawn::Categorical);
+        assert_eq!(plot_column("period").kind, Drawn::Categorical);
+        assert_eq!(plot_column("dte_pp_um").kind, Drawn::Number);
+        assert_eq!(plot_column("new_metric_hz").kind, Drawn::Number);
     }
 }

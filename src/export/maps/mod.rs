@@ -26,7 +26,7 @@
 //!   over the data's range or the spec's fixed [`ColorRange`] (shared scales for maps that are
 //!   compared; values beyond a fixed end take the end's colour).
 //! - `regime` (`no_impact`, `single_sided`, `double_sided`), `period` (0 = none/chaotic, 1, 2, …)
-//!   and any text column are categorical: fixed colours and a legend ([`labels::column_info`]).
+//!   and any text column are categorical: fixed colours and a legend ([`labels::plot_column`]).
 //! - `hysteresis:<metric>` needs a `direction` column (continuation `"both"`) and draws, per cell,
 //!   |up − down| of the numeric `<metric>`; for a categorical metric the cell says whether the two
 //!   branches agree (`same` / `differs`). Both directions are used, so `direction` must not be filtered.
@@ -69,7 +69,7 @@ mod table;
 pub mod views;
 pub mod views_spec;
 
-pub use labels::{column_info, column_label, ColumnInfo, ColumnKind};
+pub use labels::{column_label, plot_column, Drawn, PlotColumn};
 pub use resonance::{
     check_mode_energy_threshold, shared_modes, CurveMark, ModeLine, Resonance, ResonanceInfo,
     SPEED_COLUMNS,

@@ -160,27 +160,6 @@ pub fn parse_filter(field: &str, text: &str) -> Result<(String, String)> {
 // ---------------------------------------------------------------------------------------------
 // The TOML form.
 
-/// The `[output]` table of a sweep file.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct OutputToml {
-    /// `[[output.map]]` tables.
-    #[serde(default)]
-    map: Vec<toml::Value>,
-    /// `[[output.curve]]` tables ([`super::views_spec`] parses them).
-    #[serde(default)]
-    #[allow(dead_code)]
-    curve: Vec<toml::Value>,
-    /// `[[output.bifurcation]]` tables ([`super::views_spec`] parses them).
-    #[serde(default)]
-    #[allow(dead_code)]
-    bifurcation: Vec<toml::Value>,
-    /// `report = true/false` (the sweep file parses it).
-    #[serde(default)]
-    #[allow(dead_code)]
-    report: Option<toml::Value>,
-}
-
 /// One `[[output.map]]` table.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -253,12 +232,12 @@ pub fn parse_output(output: Option<toml::Value>) -> Result<Vec<MapSpec>> {
     };
     if let Some((k, v)) = table
         .iter()
-        .find(|(k, _)| !["map", "curve", "bifurcation", "report"].contains(&k.as_str()))
+        .find(|(k, _)| !crate::export::outputs::is_output_key(k))
     {
         return Err(Error::input(
             format!("output.{k}"),
             v,
-            "unknown output key (expected [[output.map]], [[output.curve]], [[output.bifurcation]] or report = true/false)",
+            crate::export::outputs::unknown_key_rule(),
         ));
     }
     if let Some(v) = table.get("map").filter(|v| !v.is_array()) {
@@ -268,12 +247,13 @@ pub fn parse_output(output: Option<toml::Value>) -> Result<Vec<MapSpec>> {
             "write each map as an [[output.map]] table",
         ));
     }
-    let form = OutputToml::deserialize(output.clone())
-        .map_err(|e| Error::input("output", &output, e.message().trim().to_string()))?;
-    form.map
-        .into_iter()
+    table
+        .get("map")
+        .and_then(|m| m.as_array())
+        .map_or(&[][..], |a| a.as_slice())
+        .iter()
         .enumerate()
-        .map(|(i, m)| map_from_toml(&format!("output.map[{i}]"), m))
+        .map(|(i, m)| map_from_toml(&format!("output.map[{i}]"), m.clone()))
         .collect()
 }
 

@@ -235,29 +235,36 @@ pub fn parse_views(output: Option<&toml::Value>) -> Result<(Vec<CurveSpec>, Vec<
     let Some(t) = output.and_then(|o| o.as_table()) else {
         return Ok((vec![], vec![]));
     };
-    let tables = |key: &str| -> Result<Vec<(String, toml::Table)>> {
-        match t.get(key) {
-            None => Ok(vec![]),
-            Some(toml::Value::Array(a)) => a
-                .iter()
-                .enumerate()
-                .map(|(i, v)| {
-                    let f = format!("output.{key}[{i}]");
-                    v.as_table()
-                        .cloned()
-                        .map(|t| (f.clone(), t))
-                        .ok_or_else(|| Error::input(f, v, "must be a table"))
-                })
-                .collect(),
-            Some(v) => Err(Error::input(
-                format!("output.{key}"),
-                v,
-                format!("write each as an [[output.{key}]] table"),
-            )),
-        }
-    };
+    Ok((parse_curves(t)?, parse_bifurcations(t)?))
+}
+
+/// The `[[output.KEY]]` tables of an `[output]` table, each with its field name.
+fn tables(t: &toml::Table, key: &str) -> Result<Vec<(String, toml::Table)>> {
+    match t.get(key) {
+        None => Ok(vec![]),
+        Some(toml::Value::Array(a)) => a
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let f = format!("output.{key}[{i}]");
+                v.as_table()
+                    .cloned()
+                    .map(|t| (f.clone(), t))
+                    .ok_or_else(|| Error::input(f, v, "must be a table"))
+            })
+            .collect(),
+        Some(v) => Err(Error::input(
+            format!("output.{key}"),
+            v,
+            format!("write each as an [[output.{key}]] table"),
+        )),
+    }
+}
+
+/// The `[[output.curve]]` tables of an `[output]` table.
+pub fn parse_curves(output: &toml::Table) -> Result<Vec<CurveSpec>> {
     let mut curves = vec![];
-    for (f, t) in tables("curve")? {
+    for (f, t) in tables(output, "curve")? {
         known(
             &f,
             &t,
@@ -310,8 +317,13 @@ pub fn parse_views(output: Option<&toml::Value>) -> Result<(Vec<CurveSpec>, Vec<
             .transpose()?,
         });
     }
+    Ok(curves)
+}
+
+/// The `[[output.bifurcation]]` tables of an `[output]` table.
+pub fn parse_bifurcations(output: &toml::Table) -> Result<Vec<BifurcationSpec>> {
     let mut bifs = vec![];
-    for (f, t) in tables("bifurcation")? {
+    for (f, t) in tables(output, "bifurcation")? {
         known(&f, &t, &["x", "where", "name", "speed_axis"])?;
         bifs.push(BifurcationSpec {
             x: string(&f, &t, "x")?.ok_or_else(|| missing(&f, "x"))?,
@@ -320,7 +332,7 @@ pub fn parse_views(output: Option<&toml::Value>) -> Result<(Vec<CurveSpec>, Vec<
             speed_axis: speed_axis(&f, &t)?,
         });
     }
-    Ok((curves, bifs))
+    Ok(bifs)
 }
 
 fn known(field: &str, t: &toml::Table, keys: &[&str]) -> Result<()> {

@@ -2,7 +2,7 @@
 //! limits, buffers (allocated once, reused across batches and runs), chunked dispatch with
 //! progress and cancellation between chunks, and read-back of the final `LaneState`s only.
 //!
-//! Plan (pure, see [`plan`]): lanes are sorted by (slots, coordinates, table) and every such
+//! Dispatch plan (pure, see [`dispatch_plan`]): lanes are sorted by (slots, coordinates, table) and every such
 //! group is padded to a multiple of the workgroup size (with copies of the group's own lanes),
 //! so each workgroup integrates lanes of one table and one coordinate count;
 //! the padded lane list is cut into batches of one slot count and one coordinate count (one
@@ -119,7 +119,7 @@ impl BatchLimits {
 /// One batch of the plan: a range of the padded lane list and the tables it references.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PlannedBatch {
-    /// Range in [`Plan::lanes`] (a multiple of the workgroup size long).
+    /// Range in [`DispatchPlan::lanes`] (a multiple of the workgroup size long).
     pub lanes: std::ops::Range<usize>,
     /// Tables `tables.start..tables.end` of the run are uploaded; lane tables are rebased.
     pub tables: std::ops::Range<usize>,
@@ -133,7 +133,7 @@ pub struct PlannedBatch {
 
 /// How a run's lanes map onto device lanes.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Plan {
+pub struct DispatchPlan {
     /// Device lane → input lane; `None` for padding lanes (copies whose results are dropped).
     pub lanes: Vec<Option<usize>>,
     /// Input lane whose parameters each device lane runs (its own, or its group's last lane).
@@ -143,7 +143,7 @@ pub struct Plan {
 }
 
 /// Orders, pads and batches the lanes of `batch` (no device needed).
-pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
+pub fn dispatch_plan(batch: &Batch, limits: &BatchLimits) -> Result<DispatchPlan> {
     let wg = limits.workgroup_size as usize;
     let ntab = batch.tables.len();
     for (i, l) in batch.lanes.iter().enumerate() {
@@ -221,7 +221,7 @@ pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
         });
         start = end;
     }
-    Ok(Plan {
+    Ok(DispatchPlan {
         lanes: slots,
         source,
         batches,
@@ -434,7 +434,7 @@ impl Runner {
                 ));
             }
         }
-        let plan = plan(batch, &self.limits)?;
+        let plan = dispatch_plan(batch, &self.limits)?;
         let mut out = vec![LaneState::<f64>::default(); batch.lanes.len()];
         // SDOF lanes keep their initial system state (the CPU engine's `store` skips D = 1).
         let mut out_sys: Vec<SystemState<f64>> = batch

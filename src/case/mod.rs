@@ -1,14 +1,26 @@
-//! A single fully resolved case: pair model, operating point, schedule and node table.
+//! Single-case services, above the engines: one fully resolved [`Case`] (pair model, operating
+//! point, schedule and node table) with its one-lane [`Batch`](Case::batch), and the reports of
+//! the single-case commands shared by the CLI and the Python binding — the `stiffness` report
+//! ([`stiffness`]), the `simulate` report and time series ([`simulate`]), the spectrum
+//! ([`spectrum`]) and the modes ([`modes`]).
 
-use super::layout::LaneParams;
-use super::metrics::{finalize, Metrics};
-use super::operating::OperatingPoint;
-use super::pair_model::{NodeTable, PairModel};
-use super::schedule::Schedule;
-use super::spec::CaseFile;
+pub mod modes;
+pub mod simulate;
+pub mod spectrum;
+pub mod stiffness;
+
+pub use modes::{modes, modes_text};
+pub use simulate::{
+    normal_load, simulate_report, state_name, timeseries, timeseries_window, SimulateReport,
+    TimeSeries, Window,
+};
+pub use spectrum::{spectrum, spectrum_decimation, spectrum_of, Spectrum};
+pub use stiffness::{stiffness, stiffness_json, stiffness_of, StiffnessReport, MAX_SAMPLES};
+
 use crate::error::Result;
 use crate::integrators::Batch;
-use crate::model::layout::{LaneState, SystemParams, SystemState};
+use crate::model::layout::{LaneParams, LaneState, SystemParams, SystemState};
+use crate::model::{finalize, CaseFile, Metrics, NodeTable, OperatingPoint, PairModel, Schedule};
 use std::path::Path;
 
 /// One case ready to integrate.

@@ -589,7 +589,9 @@ fn every_shipped_sweep_and_case_passes_the_new_checks() {
                     gearsweep::sweep::SweepFile::load(&p, &[]).unwrap(),
                 )
                 .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-                gearsweep::sweep::output::check_outputs_planned(&plan)
+                let specs = gearsweep::export::outputs::OutputSpecs::of(&plan)
+                    .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                gearsweep::export::outputs::check_outputs_planned(&plan, &specs)
                     .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             } else {
                 let f = gearsweep::model::CaseFile::load_with(
@@ -598,7 +600,7 @@ fn every_shipped_sweep_and_case_passes_the_new_checks() {
                     &gearsweep::sweep::keys::bare_set_key,
                 )
                 .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-                gearsweep::model::Case::resolve(f)
+                gearsweep::case::Case::resolve(f)
                     .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             }
             n += 1;
