@@ -245,14 +245,12 @@ fn check_planned(plan: &Plan, specs: &OutputSpecs) -> Result<()> {
     outputs::check_outputs_planned(plan, specs)
 }
 
+/// The figure files written and the report (path, bytes), when written.
+type Figures = (Vec<PathBuf>, Option<(PathBuf, usize)>);
+
 /// Draws the figures a run left due, records their time in run.json, writes the report and
 /// drops the run's scratch file. A figure that fails removes run.json, so `--resume` redraws.
-fn figures(
-    plan: &Plan,
-    specs: &OutputSpecs,
-    dir: &Path,
-    s: &RunSummary,
-) -> Result<(Vec<PathBuf>, Option<(PathBuf, usize)>)> {
+fn figures(plan: &Plan, specs: &OutputSpecs, dir: &Path, s: &RunSummary) -> Result<Figures> {
     let tm = Instant::now();
     let maps = if s.figures_due {
         match outputs::draw(plan, specs, dir, &s.figures_table) {

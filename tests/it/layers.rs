@@ -123,9 +123,7 @@ fn strip_comments_and_strings(src: &str) -> String {
             };
             match lit {
                 Some(j) => {
-                    for _ in i..=j.min(b.len() - 1) {
-                        out.push(b' ');
-                    }
+                    out.extend(std::iter::repeat_n(b' ', j.min(b.len() - 1) + 1 - i));
                     i = j + 1;
                 }
                 None => {
