@@ -4,7 +4,7 @@
 //!
 //! Layers, lowest first (each names only those below it; `tests/it/layers.rs` holds it):
 //! [`error`]/[`io`]/[`validity`] → [`geometry`] → [`stiffness`] → [`model`] → [`integrators`] →
-//! [`sweep`] → [`case`] → [`export`] → [`analysis`] → [`job`]/[`bench`];
+//! [`sweep`] → [`case`] → [`export`] → [`analysis`] → [`job`]/[`mod@bench`];
 //! the command line lives in the binary (`src/main.rs`, `src/cli/`), which alone uses anyhow.
 //! See `docs/architecture.md`.
 #![warn(missing_docs)]

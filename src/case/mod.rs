@@ -1,8 +1,8 @@
 //! Single-case services, above the engines: one fully resolved [`Case`] (pair model, operating
 //! point, schedule and node table) with its one-lane [`Batch`](Case::batch), and the reports of
 //! the single-case commands shared by the CLI and the Python binding — the `stiffness` report
-//! ([`stiffness`]), the `simulate` report and time series ([`simulate`]), the spectrum
-//! ([`spectrum`]) and the modes ([`modes`]).
+//! ([`mod@stiffness`]), the `simulate` report and time series ([`simulate`]), the spectrum
+//! ([`mod@spectrum`]) and the modes ([`mod@modes`]).
 
 pub mod modes;
 pub mod simulate;

@@ -192,7 +192,7 @@ pub struct ChunkRecord {
     pub backend: String,
     /// The engine, in words (precision, adapter).
     pub engine: String,
-    /// SHA-256 of the Poincaré chunk beside it ([`super::poincare`]).
+    /// SHA-256 of the Poincaré chunk beside it ([`crate::sweep::poincare`]).
     #[serde(default)]
     pub poincare_sha256: String,
 }
