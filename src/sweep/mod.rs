@@ -15,6 +15,7 @@ pub mod output;
 pub mod parquet;
 pub mod plan;
 pub mod poincare;
+pub mod progress;
 pub mod refine;
 pub mod run;
 pub mod sampling;
@@ -23,4 +24,4 @@ pub mod spec;
 
 pub use plan::{partition, Direction, Plan, Unit};
 pub use run::{run_sweep, RunOptions, RunSummary};
-pub use spec::{Continuation, MapSpec, SweepFile};
+pub use spec::{Continuation, SweepFile};
