@@ -46,8 +46,12 @@ struct LaneParams {
     ste_amplitude_um: f32,
     dte0_um: f32,
     velocity0: f32,
+    friction_sign_gain: f32,
+    friction_slide_gain: f32,
     table: u32,
     slots: u32,
+    friction_table: u32,
+    friction_pad: u32,
 }
 
 struct LaneState {
@@ -68,6 +72,8 @@ struct LaneState {
     fourier: array<f32, 10>,
     fourier_c: array<f32, 10>,
     cyc_fourier: array<f32, 10>,
+    friction: array<f32, 3>,
+    cyc_friction: array<f32, 3>,
     n_separated: u32,
     n_back: u32,
     n_impacts: u32,

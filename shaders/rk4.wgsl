@@ -68,6 +68,10 @@ override DOF: u32 = 1u;
 // Integrate the running Fourier sums (the spectrum group of `MetricGroups`), set by the host per
 // pipeline: a run that reports no order amplitudes compiles them out.
 override SPECTRUM: bool = true;
+// Tooth friction (issue 23): the lanes of the dispatch carry a friction table (params.friction_table,
+// same node layout: A_j in k, B_j in e) and the friction sums; set by the host per pipeline. false
+// compiles the frictionless kernel alone.
+override FRICTION: bool = false;
 // The shared structs (ChunkUniform, LaneParams, LaneState, SystemParams, SystemState, Node), the
 // constants (MAX_PERIOD, contact and status codes, DIVERGED_SCALES, DIVERGED_FLOOR_UM, MAX_DOF,
 // NODE_VEC4S, UNIFORM_TABLE_VEC4S) and `unpack_node` are not declared here: the host prepends
@@ -421,6 +425,16 @@ fn integrate(first: u32, i: u32, lane: u32) {
     var n_imp = states[i].n_impacts;
     var prev = states[i].contact;
     var status = states[i].status;
+    // Friction (issue 23): gains, friction table and the cycle's friction sums.
+    var pf: LaneFr;
+    var fric_base = 0u;
+    var cyc_fr = vec3<f32>(0.0);
+    var fd0: Node;
+    if (FRICTION) {
+        pf = LaneFr(lp.friction_sign_gain, lp.friction_slide_gain);
+        fric_base = params[first].friction_table * (2u * m + 1u) * NODE_VEC4S;
+        cyc_fr = vec3<f32>(states[i].cyc_friction[0], states[i].cyc_friction[1], states[i].cyc_friction[2]);
+    }
     // The system's parameters, coordinates (row 0 mirrors s) and element-force extremes.
     var sp: SystemParams;
     var ys: Xu;
@@ -442,6 +456,9 @@ fn integrate(first: u32, i: u32, lane: u32) {
     // Phase index k mod M; step k reads nodes 2ph, 2ph + 1, 2ph + 2.
     var ph = k % m;
     var nd0 = load_node(table_base, 2u * ph);
+    if (FRICTION) {
+        fd0 = load_node(fric_base, 2u * ph);
+    }
 
     // Transient steps of this chunk (before the record window): no observation. kernel.rs does
     // the same arithmetic with a per-step `k >= record_begin` test.
@@ -457,6 +474,10 @@ fn integrate(first: u32, i: u32, lane: u32) {
                 ys.u[0] = s.v;
                 ys = sys_rk4_step(ys, nd0, nd1, nd2, p, sp);
                 s = Qv(ys.x[0], ys.u[0]);
+            } else if (FRICTION) {
+                let fds = load_step(fric_base, 2u * ph + 1u, lane);
+                s = rk4_step_from_fric(s, tooth_force_fric(s.q, nd0, fd0, p, pf), nd0, nd1, nd2, fd0, fds.mid, fds.end, p, pf);
+                fd0 = fds.end;
             } else {
                 s = rk4_step(s, nd0, nd1, nd2, p);
             }
@@ -486,6 +507,12 @@ fn integrate(first: u32, i: u32, lane: u32) {
         n_back = 0u;
         n_imp = 0u;
         cyc_f = fourier_zero();
+        if (FRICTION) {
+            cyc_fr = vec3<f32>(0.0);
+            for (var r = 0u; r < 3u; r++) {
+                states[i].friction[r] = 0.0;
+            }
+        }
         // The ring is not cleared: only its last `poincare` entries are ever read.
         for (var r = 0u; r < MAX_PERIOD; r++) {
             states[i].maxdiff[r] = 0.0;
@@ -504,6 +531,9 @@ fn integrate(first: u32, i: u32, lane: u32) {
 
     // Recorded steps: accumulate the metrics on the fly; fold them at every cycle end.
     var f_now = tooth_force(s.q, nd0, p);
+    if (FRICTION) {
+        f_now = tooth_force_fric(s.q, nd0, fd0, p, pf);
+    }
     while (k < k_end) {
         let seg = min(k_end - k, m - ph);
         for (var j = 0u; j < seg; j++) {
@@ -521,6 +551,10 @@ fn integrate(first: u32, i: u32, lane: u32) {
                     fmin[e] = min(fmin[e], fe[e]);
                     fmax[e] = max(fmax[e], fe[e]);
                 }
+            } else if (FRICTION) {
+                let fds = load_step(fric_base, 2u * ph + 1u, lane);
+                s = rk4_step_from_fric(s, f_now, nd0, nd1, nd2, fd0, fds.mid, fds.end, p, pf);
+                fd0 = fds.end;
             } else {
                 s = rk4_step_from(s, f_now, nd0, nd1, nd2, p);
             }
@@ -528,6 +562,11 @@ fn integrate(first: u32, i: u32, lane: u32) {
             ph += 1u;
             let o = observe(s.q, nd2, p);
             f_now = o.force;
+            if (FRICTION) {
+                let fo = friction_observe(s.q, nd2, fd0, p, pf);
+                f_now = fo.total;
+                cyc_fr += fo.sums;
+            }
             let x = s.q - shift;
             cyc_sum += x;
             cyc_sumsq += x * x;
@@ -547,6 +586,12 @@ fn integrate(first: u32, i: u32, lane: u32) {
         k += seg;
         if (ph == m) {
             ph = 0u;
+            if (FRICTION) {
+                states[i].friction[0] += cyc_fr.x;
+                states[i].friction[1] += cyc_fr.y;
+                states[i].friction[2] += cyc_fr.z;
+                cyc_fr = vec3<f32>(0.0);
+            }
             end_cycle(i, s.q, cyc_sum, cyc_sumsq, cyc_f);
             cyc_sum = 0.0;
             cyc_sumsq = 0.0;
@@ -563,6 +608,9 @@ fn integrate(first: u32, i: u32, lane: u32) {
     states[i].cyc_sum = cyc_sum;
     states[i].cyc_sumsq = cyc_sumsq;
     fourier_store(i, cyc_f);
+    if (FRICTION) {
+        states[i].cyc_friction = array<f32, 3>(cyc_fr.x, cyc_fr.y, cyc_fr.z);
+    }
     states[i].min_um = mn;
     states[i].max_um = mx;
     states[i].max_force = mf;
@@ -579,4 +627,91 @@ fn integrate(first: u32, i: u32, lane: u32) {
             sys_states[i].force_max[e] = fmax[e];
         }
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tooth friction (issue 23; kernel.rs `tooth_force_fric`, `rk4_step_from_fric`,
+// `friction_observe`): a pair with elastic force κ_j g_j adds |g_j|·(a_s A_j + a_l B_j) to the
+// tooth force, A_j = κ_j σ_j and B_j = κ_j |s_j|/r_b1 from the friction table's node `fd`
+// (A in fd.k, B in fd.e), a_s = μ tan α_wt, a_l = μ (w1 − w2/u). Compiled only with FRICTION.
+// ---------------------------------------------------------------------------------------------
+
+struct LaneFr {
+    s: f32,
+    l: f32,
+}
+
+// Tooth force with friction at one node.
+fn tooth_force_fric(q: f32, nd: Node, fd: Node, p: Lane, pf: LaneFr) -> f32 {
+    let base = q + p.ste * nd.c;
+    let u0 = backlash(base + nd.e.x, p.d);
+    var f = nd.k.x * u0;
+    var fr = abs(u0) * (pf.s * fd.k.x + pf.l * fd.e.x);
+    if (SLOTS > 1u) {
+        let u1 = backlash(base + nd.e.y, p.d);
+        f += nd.k.y * u1;
+        fr += abs(u1) * (pf.s * fd.k.y + pf.l * fd.e.y);
+    }
+    if (SLOTS > 2u) {
+        let u2 = backlash(base + nd.e.z, p.d);
+        f += nd.k.z * u2;
+        fr += abs(u2) * (pf.s * fd.k.z + pf.l * fd.e.z);
+    }
+    return f + fr;
+}
+
+fn accel_fric(q: f32, v: f32, nd: Node, fd: Node, p: Lane, pf: LaneFr) -> f32 {
+    return p.a * (p.f - tooth_force_fric(q, nd, fd, p, pf)) - p.b * v;
+}
+
+// One RK4 step with friction, given the tooth force at the step's start `f1`.
+fn rk4_step_from_fric(s: Qv, f1: f32, n0: Node, n1: Node, n2: Node, g0: Node, g1: Node, g2: Node, p: Lane, pf: LaneFr) -> Qv {
+    let h = chunk.step_size;
+    let half = h * 0.5;
+    let sixth = chunk.step_sixth;
+    let a1 = p.a * (p.f - f1) - p.b * s.v;
+    let q2 = s.q + half * s.v;
+    let v2 = s.v + half * a1;
+    let a2 = accel_fric(q2, v2, n1, g1, p, pf);
+    let q3 = s.q + half * v2;
+    let v3 = s.v + half * a2;
+    let a3 = accel_fric(q3, v3, n1, g1, p, pf);
+    let q4 = s.q + h * v3;
+    let v4 = s.v + h * a3;
+    let a4 = accel_fric(q4, v4, n2, g2, p, pf);
+    return Qv(
+        s.q + sixth * (s.v + 2.0 * (v2 + v3) + v4),
+        s.v + sixth * (a1 + 2.0 * (a2 + a3) + a4),
+    );
+}
+
+struct FrObservation {
+    total: f32,
+    sums: vec3<f32>,
+}
+
+// The tooth force with friction and the step's friction sums (Σ κ_j g_j, Σ |g_j| A_j,
+// Σ |g_j| B_j) at one node.
+fn friction_observe(q: f32, nd: Node, fd: Node, p: Lane, pf: LaneFr) -> FrObservation {
+    let base = q + p.ste * nd.c;
+    let u0 = backlash(base + nd.e.x, p.d);
+    var f = nd.k.x * u0;
+    var fr = abs(u0) * (pf.s * fd.k.x + pf.l * fd.e.x);
+    var sa = abs(u0) * fd.k.x;
+    var sb = abs(u0) * fd.e.x;
+    if (SLOTS > 1u) {
+        let u1 = backlash(base + nd.e.y, p.d);
+        f += nd.k.y * u1;
+        fr += abs(u1) * (pf.s * fd.k.y + pf.l * fd.e.y);
+        sa += abs(u1) * fd.k.y;
+        sb += abs(u1) * fd.e.y;
+    }
+    if (SLOTS > 2u) {
+        let u2 = backlash(base + nd.e.z, p.d);
+        f += nd.k.z * u2;
+        fr += abs(u2) * (pf.s * fd.k.z + pf.l * fd.e.z);
+        sa += abs(u2) * fd.k.z;
+        sb += abs(u2) * fd.e.z;
+    }
+    return FrObservation(f + fr, vec3<f32>(f, sa, sb));
 }

@@ -49,6 +49,55 @@ pub fn stiffness(
     stiffness_of(case, samples, load_n_per_mm)
 }
 
+/// The quasi-static friction figures of `stiffness --load W --friction μ` (issue 23).
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct QuasiStaticFriction {
+    /// μ.
+    pub coefficient: f64,
+    /// F_n/b \[N/mm\].
+    pub load_n_per_mm: f64,
+    /// η with the pair's (stiffness-weighted) load sharing (`PairModel::quasi_static_efficiency`).
+    pub mesh_efficiency: f64,
+    /// η with equal load sharing among the pairs in contact (Ohlendorf's assumption).
+    pub mesh_efficiency_equal_sharing: f64,
+    /// Ohlendorf's H_V (1 − η ≈ μ H_V).
+    pub ohlendorf_loss_factor: f64,
+}
+
+/// The quasi-static mesh efficiency of a pair (or case) file at `load_n_per_mm` with constant
+/// `mu`, over `samples` phases, and Ohlendorf's gear loss factor (issue 23).
+pub fn quasi_static_friction(
+    file: &Path,
+    sets: &[String],
+    load_n_per_mm: f64,
+    mu: f64,
+    samples: usize,
+) -> Result<QuasiStaticFriction> {
+    check_samples(samples)?;
+    crate::model::friction::FrictionPoint::constant(mu)
+        .validate()
+        .map_err(|e| match e {
+            Error::Input { value, rule, .. } => Error::input("--friction", value, rule),
+            other => other,
+        })?;
+    let case = CaseFile::load_with(file, sets, &crate::sweep::keys::bare_set_key)?;
+    let pair = crate::model::PairModel::from_case(&case)?;
+    let mut constant = case.clone();
+    constant.spec.stiffness = crate::model::StiffnessSpec {
+        model: crate::model::StiffnessModel::Constant,
+        mean_n_per_um: Some(pair.mean_stiffness_n_per_m * 1e-6),
+        table: None,
+    };
+    let equal = crate::model::PairModel::from_case(&constant)?;
+    Ok(QuasiStaticFriction {
+        coefficient: mu,
+        load_n_per_mm,
+        mesh_efficiency: pair.quasi_static_efficiency(load_n_per_mm, mu, samples)?,
+        mesh_efficiency_equal_sharing: equal.quasi_static_efficiency(load_n_per_mm, mu, samples)?,
+        ohlendorf_loss_factor: crate::model::friction::ohlendorf_loss_factor(&pair),
+    })
+}
+
 fn check_samples(samples: usize) -> Result<()> {
     if !(2..=MAX_SAMPLES).contains(&samples) {
         return Err(Error::input(
@@ -224,6 +273,10 @@ pub struct SimulateReport<'a> {
     pub normal_load_n_per_mm: Option<f64>,
     /// `damping_ratio` in the JSON object.
     pub damping_ratio: f64,
+    /// Issue 23: `pinion_torque_nm`, `power_kw`, `friction_coefficient`, `mesh_efficiency`,
+    /// `friction_power_loss_w` (cases with `[friction]` or a torque/power load).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub friction: Option<crate::model::FrictionMetrics>,
     /// The last `integration.poincare_samples` Poincaré samples x_d \[µm\], oldest first.
     pub poincare_um: Vec<f64>,
     /// Warnings about the run (a transient too short for the free response to decay).
@@ -251,6 +304,10 @@ pub fn simulate_report<'a>(
         load_n_per_mm: case.point.load_n_per_mm,
         normal_load_n_per_mm: normal_load(case),
         damping_ratio: case.point.damping_ratio,
+        friction: m.friction.filter(|_| {
+            case.point.friction.is_some()
+                || !matches!(case.point.load, crate::model::LoadInput::LinePerMm)
+        }),
         poincare_um: if m.converged {
             poincare_samples(state, case.file.spec.integration.poincare_count()?)
         } else {
@@ -363,7 +420,7 @@ fn timeseries_steps(case: &Case, every: u32, first: u64, last: u64) -> TimeSerie
     trajectory(
         &case.lane(),
         case.system_lane().as_ref(),
-        &case.nodes.data,
+        &case.trajectory_table(),
         sched.steps_per_mesh,
         last as u32,
         1,
@@ -445,7 +502,7 @@ pub fn spectrum(case: &Case) -> Spectrum {
     trajectory(
         &case.lane(),
         case.system_lane().as_ref(),
-        &case.nodes.data,
+        &case.trajectory_table(),
         m,
         sched.total_steps() as u32,
         d,

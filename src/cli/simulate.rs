@@ -200,6 +200,21 @@ fn summary(case: &Case, m: &Metrics, note: &str) -> String {
         m.regime.as_str(),
         m.period
     );
+    if let (Some(f), true) = (
+        m.friction,
+        case.point.friction.is_some()
+            || !matches!(case.point.load, gearsweep::model::LoadInput::LinePerMm),
+    ) {
+        let _ = writeln!(
+            s,
+            "T1 = {:.4} N·m   P = {:.4} kW   μ = {:.5}   mesh efficiency {:.6}   friction loss {:.3} W",
+            f.pinion_torque_nm,
+            f.power_kw,
+            f.friction_coefficient,
+            f.mesh_efficiency,
+            f.friction_power_loss_w
+        );
+    }
     s
 }
 

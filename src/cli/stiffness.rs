@@ -28,6 +28,10 @@ pub struct Args {
     /// pair's `[modification]`) to the summary, the JSON, `--table` and `--plot`.
     #[arg(long, allow_negative_numbers = true, value_name = "N_PER_MM")]
     pub load: Option<f64>,
+    /// Constant coefficient of tooth friction μ (with `--load`): adds the quasi-static mesh
+    /// efficiency and Ohlendorf's μ·H_V (issue 23).
+    #[arg(long, allow_negative_numbers = true, value_name = "MU")]
+    pub friction: Option<f64>,
     /// Override an input value, e.g. `--set pair.face_width_mm=20`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
@@ -183,6 +187,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let (Some(p), Some(t)) = (&args.plot, &args.table) {
         gearsweep::io::guard_output("--plot", p, &[t])?;
     }
+    let friction = match (args.friction, args.load) {
+        (None, _) => None,
+        (Some(mu), Some(w)) => Some(gearsweep::report::quasi_static_friction(
+            &args.file,
+            &args.sets,
+            w,
+            mu,
+            args.samples,
+        )?),
+        (Some(mu), None) => {
+            return Err(gearsweep::Error::input("--friction", mu, "needs --load N_PER_MM").into())
+        }
+    };
     let report = compute(&args)?;
     if let Some(p) = &args.table {
         let mut extra: Vec<(&str, Vec<f64>)> = vec![];
@@ -212,12 +229,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )?;
     }
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&gearsweep::report::stiffness_json(&report))?
-        );
+        let mut o = gearsweep::report::stiffness_json(&report);
+        if let Some(f) = &friction {
+            o["friction"] = serde_json::to_value(f)?;
+        }
+        println!("{}", serde_json::to_string_pretty(&o)?);
     } else {
         print!("{}", summary(&report));
+        if let Some(f) = &friction {
+            println!(
+                "  friction μ = {} at {} N/mm: quasi-static mesh efficiency {:.6} (1 − η = {:.6}; \
+                 equal sharing {:.6}); Ohlendorf μ·H_V = {:.6} (H_V = {:.5})",
+                f.coefficient,
+                f.load_n_per_mm,
+                f.mesh_efficiency,
+                1.0 - f.mesh_efficiency,
+                1.0 - f.mesh_efficiency_equal_sharing,
+                f.coefficient * f.ohlendorf_loss_factor,
+                f.ohlendorf_loss_factor
+            );
+        }
     }
     Ok(())
 }

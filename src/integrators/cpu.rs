@@ -126,13 +126,21 @@ cpu_real!(f32, Lanes<f32, 4>, 4, 4);
 /// coordinates, groups) is its own function with that target feature, so the vector types'
 /// intrinsics inline into it and the instantiations compile in parallel.
 trait Isa {
-    /// Advances a block through the `(S, D, SPEC)` kernel compiled for this instruction set.
+    /// Advances a block through the `(S, D, SPEC, FRIC)` kernel compiled for this instruction
+    /// set (`tables`: the stiffness table and the friction table, empty without `FRIC`).
     ///
     /// # Safety
     /// The CPU must support the instruction set (`CpuReal::run_blocks` detects it first).
-    unsafe fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const SPEC: bool>(
+    unsafe fn advance<
+        V: Vector,
+        const S: usize,
+        const D: usize,
+        const G: usize,
+        const SPEC: bool,
+        const FRIC: bool,
+    >(
         b: Block<'_, V, G>,
-        table: &[V::T],
+        tables: (&[V::T], &[V::T]),
         span: Span,
     );
 }
@@ -150,16 +158,17 @@ macro_rules! isa {
                 const D: usize,
                 const G: usize,
                 const SPEC: bool,
+                const FRIC: bool,
             >(
                 b: Block<'_, V, G>,
-                table: &[V::T],
+                tables: (&[V::T], &[V::T]),
                 Span { m, rb, k0, k1 }: Span,
             ) {
-                kernel::advance::<V, S, D, G, SPEC>(
+                kernel::advance::<V, S, D, G, SPEC, FRIC>(
                     b.lanes,
                     b.params,
                     (b.sys, b.sp),
-                    table,
+                    tables,
                     m,
                     rb,
                     k0,
@@ -190,9 +199,9 @@ where
     batch.check_systems()?;
     let tlen = batch.kernel_table_len();
     let tables: Vec<T<V>> = batch.kernel_tables(0..batch.tables.len());
-    // Group lanes by table and coordinate count so each block shares one table and one D;
-    // pad the last block of a group.
-    let key = |i: usize| (batch.lanes[i].table, batch.dof(i));
+    // Group lanes by table, friction table and coordinate count so each block shares one
+    // table, one friction table and one D; pad the last block of a group.
+    let key = |i: usize| (batch.lanes[i].table, batch.lanes[i].friction_table, batch.dof(i));
     let mut order: Vec<usize> = (0..batch.lanes.len()).collect();
     order.sort_by_key(|&i| key(i));
     let mut blocks: Vec<Vec<usize>> = Vec::new();
@@ -229,6 +238,20 @@ where
                 ));
             }
             let table = &tables[t * tlen..(t + 1) * tlen];
+            // Friction (issue 23): the block's friction table, empty for frictionless lanes.
+            let ft = params[0].friction_table;
+            let friction = ft != crate::model::layout::NO_FRICTION;
+            let ftable: &[T<V>] = if !friction {
+                &[]
+            } else if (ft as usize + 1) * tlen <= tables.len() && dof == 1 {
+                &tables[ft as usize * tlen..(ft as usize + 1) * tlen]
+            } else {
+                return Err(Error::input(
+                    "lane.friction_table",
+                    ft,
+                    "refers to a table that does not exist, or friction on a lumped system",
+                ));
+            };
             let slots = params[0].slots;
             let mut lanes: Vec<LaneState<T<V>>> =
                 params.iter().map(kernel::initial_state).collect();
@@ -259,9 +282,10 @@ where
                     slots,
                     dof,
                     spectrum,
+                    friction,
                 };
                 // SAFETY: `CpuReal::run_blocks` chose `I` after detecting it on this CPU.
-                unsafe { advance_kind::<V, G, I>(kind, block, table, span) };
+                unsafe { advance_kind::<V, G, I>(kind, block, (table, ftable), span) };
                 ctl.tick((end - k) as u64 * idx.len() as u64);
                 k = end;
             }
@@ -299,6 +323,8 @@ struct Kind {
     slots: u32,
     dof: u32,
     spectrum: bool,
+    /// Tooth friction (issue 23; SDOF lanes, spectrum always on).
+    friction: bool,
 }
 
 /// The steps a call advances: global steps `k0..k1` with M = `m` and the window at `rb`.
@@ -320,14 +346,18 @@ unsafe fn advance_kind<V: Vector, const G: usize, I: Isa>(
         slots,
         dof,
         spectrum,
+        friction,
     }: Kind,
     b: Block<'_, V, G>,
-    table: &[V::T],
+    tables: (&[V::T], &[V::T]),
     span: Span,
 ) {
     macro_rules! go {
         ($s:literal, $d:literal, $spec:literal) => {
-            I::advance::<V, $s, $d, G, $spec>(b, table, span)
+            I::advance::<V, $s, $d, G, $spec, false>(b, tables, span)
+        };
+        ($s:literal, fric) => {
+            I::advance::<V, $s, 1, G, true, true>(b, tables, span)
         };
     }
     macro_rules! by_dof {
@@ -335,6 +365,7 @@ unsafe fn advance_kind<V: Vector, const G: usize, I: Isa>(
             // Lumped-system lanes always integrate the spectrum sums (a small part of their
             // step; one instantiation instead of two per coordinate count).
             match (dof, spectrum) {
+                _ if friction => go!($s, fric),
                 (1, true) => go!($s, 1, true),
                 (1, false) => go!($s, 1, false),
                 (2, _) => go!($s, 2, true),
@@ -371,7 +402,8 @@ pub struct Sample {
 /// Integrates one lane in f64 with the same kernel and calls `f` every `every` steps
 /// (and for the initial state) — for time series; the sweep path never stores trajectories.
 /// `sys`: the lane's lumped system (`[system]`), integrated with the same coordinates as the
-/// engines (x_d is coordinate 0).
+/// engines (x_d is coordinate 0). A lane with friction (`p.friction_table` set, issue 23) takes
+/// its stiffness table followed by its friction table in `table` (`Case::trajectory_table`).
 pub fn trajectory(
     p: &LaneParams<f64>,
     sys: Option<&SystemParams<f64>>,
@@ -417,13 +449,19 @@ impl Trajectory<'_> {
             (xs[e][0], us[e][0]) = (sys.coord0[e], sys.rate0[e]);
         }
         let (h, sixth) = kernel::step_sizes::<f64>(self.steps_per_mesh);
-        // The kernel table: 2M + 1 nodes (node 2M repeats node 0).
-        let table: Vec<f64> = self
-            .table
-            .iter()
-            .chain(&self.table[..NODE_STRIDE])
-            .copied()
-            .collect();
+        // The kernel table: 2M + 1 nodes (node 2M repeats node 0); friction (issue 23): the
+        // friction table follows the stiffness table.
+        let len = 2 * self.steps_per_mesh as usize * NODE_STRIDE;
+        let kernel_table = |t: &[f64]| -> Vec<f64> { t.iter().chain(&t[..NODE_STRIDE]).copied().collect() };
+        let table = kernel_table(&self.table[..len]);
+        let friction = p.friction_table != crate::model::layout::NO_FRICTION
+            && self.table.len() >= 2 * len
+            && D == 1;
+        let ftable = if friction {
+            kernel_table(&self.table[len..2 * len])
+        } else {
+            Vec::new()
+        };
         let emit = |k: u32, q: f64, v: f64, node: &[f64], f: &mut dyn FnMut(Sample)| {
             let (force, st) = kernel::observe::<f64, 3, 1>(&[q], node, &bp);
             f(Sample {
@@ -438,7 +476,13 @@ impl Trajectory<'_> {
         emit(0, q[0], v[0], &table[0..NODE_STRIDE], &mut f);
         for k in 0..self.total_steps {
             let nodes = kernel::step_nodes(&table, k % self.steps_per_mesh);
-            if D == 1 {
+            if friction {
+                let fnodes = kernel::step_nodes(&ftable, k % self.steps_per_mesh);
+                let f1 = kernel::tooth_force_fric::<f64, 3, 1>(&q, nodes[0], fnodes[0], &bp);
+                kernel::rk4_step_from_fric::<f64, 3, 1>(
+                    &mut q, &mut v, &f1, nodes, fnodes, &bp, h, sixth,
+                );
+            } else if D == 1 {
                 kernel::rk4_step::<f64, 3, 1>(&mut q, &mut v, nodes, &bp, h, sixth);
             } else {
                 (xs[0], us[0]) = (q, v);

@@ -39,8 +39,8 @@ use super::real::Real;
 use super::simd::Vector;
 use crate::model::layout::{
     contact, status, LaneParams, LaneState, SystemParams, SystemState, DIVERGED_FLOOR_UM,
-    DIVERGED_SCALES, FOURIER_SUMS, MAX_DOF, MAX_PERIOD, NODE_COS, NODE_GAP, NODE_KAPPA,
-    NODE_STRIDE, NODE_TRIG, POINCARE_RING,
+    DIVERGED_SCALES, FOURIER_SUMS, FRICTION_SUMS, MAX_DOF, MAX_PERIOD, NODE_COS, NODE_GAP,
+    NODE_KAPPA, NODE_STRIDE, NODE_TRIG, POINCARE_RING,
 };
 
 /// The backlash law g(u) for total backlash δ ≥ 0, branch-free.
@@ -67,6 +67,9 @@ pub struct BlockParams<V, const G: usize> {
     d: [V; G],
     neg_d: [V; G],
     ste: [V; G],
+    /// Friction (issue 23): μ tan α_wt and μ (w1 − w2/u).
+    fr_sign: [V; G],
+    fr_slide: [V; G],
 }
 
 /// Gathers field `f` of G × `V::LANES` lanes into vectors.
@@ -87,6 +90,8 @@ impl<V: Vector, const G: usize> BlockParams<V, G> {
             d: gather(p, |l| l.backlash_um),
             neg_d: gather(p, |l| -l.backlash_um),
             ste: gather(p, |l| l.ste_amplitude_um),
+            fr_sign: gather(p, |l| l.friction_sign_gain),
+            fr_slide: gather(p, |l| l.friction_slide_gain),
         }
     }
 }
@@ -432,6 +437,8 @@ pub fn begin_window<T: Real>(s: &mut LaneState<T>, q: T, force: T, state: u32) {
     s.fourier = [T::ZERO; FOURIER_SUMS];
     s.fourier_c = [T::ZERO; FOURIER_SUMS];
     s.cyc_fourier = [T::ZERO; FOURIER_SUMS];
+    s.friction = [T::ZERO; FRICTION_SUMS];
+    s.cyc_friction = [T::ZERO; FRICTION_SUMS];
     s.ring[0] = q;
     s.poincare = 1;
 }
@@ -639,14 +646,23 @@ pub const MAX_ADVANCE_STEPS: u32 = 1 << 24;
 /// accumulating the record-window metrics on the fly — the spectrum sums only with `SPEC`. No
 /// allocation. The structure of the shader's `integrate`. With D > 1 the lanes carry a lumped
 /// system: `sys` holds their extra coordinates and `sp` their parameters (unused, and `sys` may
-/// be empty, for D = 1).
+/// be empty, for D = 1). With `FRIC` (issue 23; D = 1 only) the lanes carry tooth friction:
+/// `ftable` is their friction table (same node layout; empty without `FRIC`), the tooth force
+/// gets its friction term ([`tooth_force_fric`]) and the friction sums are accumulated.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const SPEC: bool>(
+pub fn advance<
+    V: Vector,
+    const S: usize,
+    const D: usize,
+    const G: usize,
+    const SPEC: bool,
+    const FRIC: bool,
+>(
     lanes: &mut [LaneState<V::T>],
     params: &[LaneParams<V::T>],
     (sys, sp): (&mut [SystemState<V::T>], &BlockSystem<V, G>),
-    table: &[V::T],
+    (table, ftable): (&[V::T], &[V::T]),
     steps_per_mesh: u32,
     record_begin: u32,
     k_begin: u32,
@@ -684,7 +700,11 @@ pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const 
     while k < k_mid {
         let seg = (k_mid - k).min(m - ph); // up to the end of this mesh cycle
         for _ in 0..seg {
-            if D == 1 {
+            if D == 1 && FRIC {
+                let (nodes, fnodes) = (step_nodes(table, ph), step_nodes(ftable, ph));
+                let f1 = tooth_force_fric::<V, S, G>(&q, nodes[0], fnodes[0], &p);
+                rk4_step_from_fric::<V, S, G>(&mut q, &mut v, &f1, nodes, fnodes, &p, h, sixth);
+            } else if D == 1 {
                 rk4_step::<V, S, G>(&mut q, &mut v, step_nodes(table, ph), &p, h, sixth);
             } else {
                 sys_step::<V, S, D, G>(
@@ -742,12 +762,23 @@ pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const 
     let mut fb_x = [[zero; G]; FOURIER_BATCH];
     let mut fb_cs = [[V::T::ZERO; 2]; FOURIER_BATCH];
     let mut nb = 0;
-    let mut f_now = tooth_force::<V, S, G>(&q, node(table, 2 * ph as usize), &p);
+    let mut f_now = if FRIC {
+        let n0 = 2 * ph as usize;
+        tooth_force_fric::<V, S, G>(&q, node(table, n0), node(ftable, n0), &p)
+    } else {
+        tooth_force::<V, S, G>(&q, node(table, 2 * ph as usize), &p)
+    };
+    // Friction (issue 23): the cycle's friction sums.
+    let mut cyc_fr: [[V; G]; FRICTION_SUMS] =
+        std::array::from_fn(|i| gather(lanes, |s| s.cyc_friction[i]));
     while k < k_end {
         let seg = (k_end - k).min(m - ph);
         for _ in 0..seg {
             let nodes = step_nodes(table, ph);
-            if D == 1 {
+            if D == 1 && FRIC {
+                let fnodes = step_nodes(ftable, ph);
+                rk4_step_from_fric::<V, S, G>(&mut q, &mut v, &f_now, nodes, fnodes, &p, h, sixth);
+            } else if D == 1 {
                 rk4_step_from::<V, S, G>(&mut q, &mut v, &f_now, nodes, &p, h, sixth);
             } else {
                 sys_step::<V, S, D, G>(
@@ -771,6 +802,15 @@ pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const 
             ph += 1;
             let (f, st) = observe::<V, S, G>(&q, nodes[2], &p);
             f_now = f;
+            if FRIC {
+                let (total, sums) = friction_observe::<V, S, G>(&q, nodes[2], ftable_end(ftable, ph), &p);
+                f_now = total;
+                for (c, x) in cyc_fr.iter_mut().zip(sums) {
+                    for g in 0..G {
+                        c[g] = c[g] + x[g];
+                    }
+                }
+            }
             if SPEC {
                 // The Fourier sums are folded in batches (`fourier_flush`), outside this
                 // loop: their 10·G accumulators would not fit the registers beside the state.
@@ -806,6 +846,9 @@ pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const 
         }
         if ph == m {
             ph = 0;
+            if FRIC {
+                fold_friction(lanes, &mut cyc_fr);
+            }
             end_cycles(lanes, &q, &mut cyc_sum, &mut cyc_sumsq, &mut cyc_f);
             flag_diverged(lanes, params, &q, &v);
         }
@@ -814,6 +857,7 @@ pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const 
         let (g, i) = (l / V::LANES, l % V::LANES);
         (s.cyc_sum, s.cyc_sumsq) = (cyc_sum[g].lane(i), cyc_sumsq[g].lane(i));
         s.cyc_fourier = std::array::from_fn(|k| cyc_f[k][g].lane(i));
+        s.cyc_friction = std::array::from_fn(|k| cyc_fr[k][g].lane(i));
         (s.min_um, s.max_um, s.max_force) = (mn[g].lane(i), mx[g].lane(i), mf[g].lane(i));
         s.n_separated += n_sep[g].lane(i).to_f64() as u32;
         s.n_back += n_back[g].lane(i).to_f64() as u32;
@@ -821,4 +865,151 @@ pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const 
         s.contact = prev[g].lane(i).to_f64() as u32;
     }
     store::<V, D, G>(lanes, sys, (&q, &v), (&xs, &us), (&fmin, &fmax));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tooth friction (issue 23): the `FRIC` instantiation of `advance`. The friction table holds,
+// per node and slot, A_j = κ_j σ_j (in the κ positions) and B_j = κ_j |s_j|/r_b1 (in the gap
+// positions); a pair with elastic force κ_j g_j adds |g_j|·(a_s A_j + a_l B_j) to the tooth
+// force of the x_d equation, a_s = μ tan α_wt, a_l = μ (w1 − w2/u) (docs/model.md, "Tooth
+// friction"). Without `FRIC` none of this runs: the frictionless arithmetic is unchanged.
+// ---------------------------------------------------------------------------------------------
+
+/// The friction node that goes with the stiffness node a step ends at (the table is indexed
+/// like the stiffness table: node 2·ph after `ph += 1`).
+#[inline(always)]
+fn ftable_end<T: Copy>(ftable: &[T], ph: u32) -> &[T] {
+    node(ftable, 2 * ph as usize)
+}
+
+/// Tooth force with friction Σ κ_j g(u_j) + Σ |g(u_j)|·(a_s A_j + a_l B_j) of every lane at
+/// one node (`fnode`: the friction table's node; shader `tooth_force_fric`).
+#[inline(always)]
+pub fn tooth_force_fric<V: Vector, const S: usize, const G: usize>(
+    q: &[V; G],
+    node: &[V::T],
+    fnode: &[V::T],
+    p: &BlockParams<V, G>,
+) -> [V; G] {
+    let zero = V::splat(V::T::ZERO);
+    let c = V::splat(node[NODE_COS]);
+    let mut out = [zero; G];
+    for g in 0..G {
+        let base = q[g] + p.ste[g] * c;
+        let (mut f, mut fr) = (zero, zero);
+        for j in 0..S {
+            let u = backlash(base + V::splat(node[NODE_GAP + j]), p.d[g]);
+            f = f + V::splat(node[NODE_KAPPA + j]) * u;
+            let arm = p.fr_sign[g] * V::splat(fnode[NODE_KAPPA + j])
+                + p.fr_slide[g] * V::splat(fnode[NODE_GAP + j]);
+            fr = fr + u.max(zero - u) * arm;
+        }
+        out[g] = f + fr;
+    }
+    out
+}
+
+/// Acceleration q'' with friction (shader `accel_fric`).
+#[inline(always)]
+fn accel_fric<V: Vector, const S: usize, const G: usize>(
+    q: &[V; G],
+    v: &[V; G],
+    node: &[V::T],
+    fnode: &[V::T],
+    p: &BlockParams<V, G>,
+) -> [V; G] {
+    let mut a = tooth_force_fric::<V, S, G>(q, node, fnode, p);
+    for g in 0..G {
+        a[g] = p.a[g] * (p.f[g] - a[g]) - p.b[g] * v[g];
+    }
+    a
+}
+
+/// [`rk4_step_from`] with friction: the same stages, the tooth force of
+/// [`tooth_force_fric`] (shader `rk4_step_from_fric`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn rk4_step_from_fric<V: Vector, const S: usize, const G: usize>(
+    q: &mut [V; G],
+    v: &mut [V; G],
+    f1: &[V; G],
+    nodes: [&[V::T]; 3],
+    fnodes: [&[V::T]; 3],
+    p: &BlockParams<V, G>,
+    h: V::T,
+    sixth: V::T,
+) {
+    let two = V::splat(V::T::from_f64(2.0));
+    let half = V::splat(h * V::T::from_f64(0.5));
+    let (h, sixth) = (V::splat(h), V::splat(sixth));
+    let (mut a1, mut q2, mut v2) = (*f1, *q, *v);
+    for g in 0..G {
+        a1[g] = p.a[g] * (p.f[g] - f1[g]) - p.b[g] * v[g];
+        q2[g] = q[g] + half * v[g];
+        v2[g] = v[g] + half * a1[g];
+    }
+    let a2 = accel_fric::<V, S, G>(&q2, &v2, nodes[1], fnodes[1], p);
+    let (mut q3, mut v3) = (*q, *v);
+    for g in 0..G {
+        q3[g] = q[g] + half * v2[g];
+        v3[g] = v[g] + half * a2[g];
+    }
+    let a3 = accel_fric::<V, S, G>(&q3, &v3, nodes[1], fnodes[1], p);
+    let (mut q4, mut v4) = (*q, *v);
+    for g in 0..G {
+        q4[g] = q[g] + h * v3[g];
+        v4[g] = v[g] + h * a3[g];
+    }
+    let a4 = accel_fric::<V, S, G>(&q4, &v4, nodes[2], fnodes[2], p);
+    for g in 0..G {
+        q[g] = q[g] + sixth * (v[g] + two * (v2[g] + v3[g]) + v4[g]);
+        v[g] = v[g] + sixth * (a1[g] + two * (a2[g] + a3[g]) + a4[g]);
+    }
+}
+
+/// The tooth force with friction and the step's friction sums (Σ κ_j g_j, Σ |κ_j g_j| σ_j,
+/// Σ |κ_j g_j| |s_j|/r_b1, i.e. Σ κ_j g_j, Σ |g_j| A_j, Σ |g_j| B_j) at one node (shader
+/// `friction_observe`).
+#[inline(always)]
+pub fn friction_observe<V: Vector, const S: usize, const G: usize>(
+    q: &[V; G],
+    node: &[V::T],
+    fnode: &[V::T],
+    p: &BlockParams<V, G>,
+) -> ([V; G], [[V; G]; FRICTION_SUMS]) {
+    let zero = V::splat(V::T::ZERO);
+    let c = V::splat(node[NODE_COS]);
+    let mut total = [zero; G];
+    let mut sums = [[zero; G]; FRICTION_SUMS];
+    for g in 0..G {
+        let base = q[g] + p.ste[g] * c;
+        let (mut f, mut fr, mut sa, mut sb) = (zero, zero, zero, zero);
+        for j in 0..S {
+            let u = backlash(base + V::splat(node[NODE_GAP + j]), p.d[g]);
+            f = f + V::splat(node[NODE_KAPPA + j]) * u;
+            let (aj, bj) = (V::splat(fnode[NODE_KAPPA + j]), V::splat(fnode[NODE_GAP + j]));
+            let au = u.max(zero - u);
+            fr = fr + au * (p.fr_sign[g] * aj + p.fr_slide[g] * bj);
+            sa = sa + au * aj;
+            sb = sb + au * bj;
+        }
+        total[g] = f + fr;
+        (sums[0][g], sums[1][g], sums[2][g]) = (f, sa, sb);
+    }
+    (total, sums)
+}
+
+/// Adds a block's cycle friction sums to its lanes' totals and clears them (out of line).
+#[inline(never)]
+fn fold_friction<V: Vector, const G: usize>(
+    lanes: &mut [LaneState<V::T>],
+    cyc: &mut [[V; G]; FRICTION_SUMS],
+) {
+    for (l, s) in lanes.iter_mut().enumerate() {
+        let (g, i) = (l / V::LANES, l % V::LANES);
+        for k in 0..FRICTION_SUMS {
+            s.friction[k] = s.friction[k] + cyc[k][g].lane(i);
+        }
+    }
+    *cyc = [[V::splat(V::T::ZERO); G]; FRICTION_SUMS];
 }

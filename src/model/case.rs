@@ -24,6 +24,8 @@ pub struct Case {
     pub schedule: Schedule,
     /// The node table at the schedule's M.
     pub nodes: NodeTable,
+    /// The friction node table (issue 23), for a point with μ > 0.
+    pub friction_nodes: Option<NodeTable>,
 }
 
 impl Case {
@@ -35,7 +37,10 @@ impl Case {
     /// Resolves a parsed case file.
     pub fn resolve(file: CaseFile) -> Result<Self> {
         let pair = PairModel::from_case(&file)?;
-        let point = OperatingPoint::from_spec(&file.spec, pair.geometry.backlash_m * 1e6)?;
+        let mut point = OperatingPoint::from_spec(&file.spec, pair.geometry.backlash_m * 1e6)?;
+        point.resolve_load(&pair);
+        point.validate()?;
+        crate::validity::check("operating.load_n_per_mm", point.load_n_per_mm)?;
         let ratio = point.speed_ratio(&pair);
         let step_ratio = pair.step_speed_ratio(ratio);
         let schedule = Schedule::resolve(
@@ -44,12 +49,21 @@ impl Case {
             pair.e_fold_cycles(ratio, point.damping_ratio),
         )?;
         let nodes = pair.node_table(schedule.steps_per_mesh)?;
+        if point.friction.is_some() {
+            crate::model::friction::check_supported(&pair)?;
+        }
+        let friction_nodes = if point.has_friction(&pair) {
+            Some(pair.friction_table(schedule.steps_per_mesh, &nodes)?)
+        } else {
+            None
+        };
         Ok(Self {
             file,
             pair,
             point,
             schedule,
             nodes,
+            friction_nodes,
         })
     }
 
@@ -64,7 +78,21 @@ impl Case {
 
     /// The lane parameters (table index 0).
     pub fn lane(&self) -> LaneParams<f64> {
-        self.point.lane_params(&self.pair, &self.nodes, 0)
+        let mut l = self.point.lane_params(&self.pair, &self.nodes, 0);
+        if self.friction_nodes.is_some() {
+            l.friction_table = 1;
+        }
+        l
+    }
+
+    /// The table `integrators::trajectory` takes for this case's lane: the node table, followed
+    /// by the friction table for a lane with friction (issue 23).
+    pub fn trajectory_table(&self) -> Vec<f64> {
+        let mut t = self.nodes.data.clone();
+        if let Some(f) = &self.friction_nodes {
+            t.extend_from_slice(&f.data);
+        }
+        t
     }
 
     /// The lane's lumped system parameters (`[system]` with extra coordinates), else `None`.
@@ -76,7 +104,10 @@ impl Case {
     pub fn batch(&self) -> Batch {
         Batch {
             schedule: self.schedule,
-            tables: vec![self.nodes.clone()],
+            tables: std::iter::once(&self.nodes)
+                .chain(&self.friction_nodes)
+                .cloned()
+                .collect(),
             lanes: vec![self.lane()],
             systems: self.system_lane().into_iter().collect(),
             groups: Default::default(),
@@ -101,6 +132,7 @@ impl Case {
         if let (Some(r), Some(st)) = (&self.pair.system, sys) {
             m.set_system(r, st);
         }
+        m.set_friction(s, &self.schedule, &self.pair, &self.point);
         m
     }
 }

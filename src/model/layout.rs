@@ -190,12 +190,27 @@ pub struct LaneParams<T> {
     pub dte0_um: T,
     /// Initial dx_d/dτ \[µm per mesh period\].
     pub velocity0: T,
+    /// Friction (issue 23): μ tan α_wt, the gain of the friction table's Σ|g_j|·A_j.
+    pub friction_sign_gain: T,
+    /// Friction (issue 23): μ (w1 − w2/u), the gain of the friction table's Σ|g_j|·B_j.
+    pub friction_slide_gain: T,
     /// Index of the stiffness table (pair) this lane uses.
     pub table: u32,
     /// Number of tooth-pair slots of that table (1..=3).
     pub slots: u32,
+    /// Friction (issue 23): index of the lane's friction table, [`NO_FRICTION`] without
+    /// friction (the lane then runs the frictionless kernel).
+    pub friction_table: u32,
+    /// Unused (keeps the f64 instantiation unpadded).
+    pub friction_pad: u32,
 }
 }
+
+/// `LaneParams::friction_table` of a lane without friction.
+pub const NO_FRICTION: u32 = u32::MAX;
+/// Friction sums per lane (issue 23): Σ κ_j g_j (the normal force), Σ |κ_j g_j| σ_j and
+/// Σ |κ_j g_j| |s_j|/r_b1, over the record window's step ends.
+pub const FRICTION_SUMS: usize = 3;
 
 shared_struct! {
 /// Per-lane integration state and on-the-fly metric accumulators (kept between chunks).
@@ -238,6 +253,10 @@ pub struct LaneState<T> {
     /// The same sums in the current mesh cycle, with the half order's cycle sign (−1)^n left
     /// out (applied when the cycle is folded).
     pub cyc_fourier: [T; FOURIER_SUMS],
+    /// Friction (issue 23): the [`FRICTION_SUMS`] over completed mesh cycles (friction lanes).
+    pub friction: [T; FRICTION_SUMS],
+    /// Friction (issue 23): the same sums in the current mesh cycle.
+    pub cyc_friction: [T; FRICTION_SUMS],
     /// Steps in separation (case ii) in the window.
     pub n_separated: u32,
     /// Steps in back-flank contact (case iii) in the window.
@@ -581,8 +600,12 @@ impl LaneParams<f64> {
             ste_amplitude_um: inp.ste_amplitude_um,
             dte0_um: inp.dte0_um,
             velocity0: inp.velocity0,
+            friction_sign_gain: 0.0,
+            friction_slide_gain: 0.0,
             table,
             slots,
+            friction_table: NO_FRICTION,
+            friction_pad: 0,
         }
     }
 }
@@ -598,8 +621,12 @@ impl<T: Copy> LaneParams<T> {
             ste_amplitude_um: f(self.ste_amplitude_um),
             dte0_um: f(self.dte0_um),
             velocity0: f(self.velocity0),
+            friction_sign_gain: f(self.friction_sign_gain),
+            friction_slide_gain: f(self.friction_slide_gain),
             table: self.table,
             slots: self.slots,
+            friction_table: self.friction_table,
+            friction_pad: self.friction_pad,
         }
     }
 }
@@ -632,6 +659,8 @@ impl<T: Copy + Default> Default for LaneState<T> {
             fourier: [z; FOURIER_SUMS],
             fourier_c: [z; FOURIER_SUMS],
             cyc_fourier: [z; FOURIER_SUMS],
+            friction: [z; FRICTION_SUMS],
+            cyc_friction: [z; FRICTION_SUMS],
             n_separated: 0,
             n_back: 0,
             n_impacts: 0,
@@ -663,6 +692,8 @@ impl<T: Copy> LaneState<T> {
             fourier: self.fourier.map(&f),
             fourier_c: self.fourier_c.map(&f),
             cyc_fourier: self.cyc_fourier.map(&f),
+            friction: self.friction.map(&f),
+            cyc_friction: self.cyc_friction.map(&f),
             n_separated: self.n_separated,
             n_back: self.n_back,
             n_impacts: self.n_impacts,
@@ -718,8 +749,8 @@ mod tests {
         // The f64 instantiations have the same members in the same order, also unpadded.
         assert_eq!(
             std::mem::size_of::<LaneState<f64>>(),
-            (12 + POINCARE_RING + MAX_PERIOD + 3 * FOURIER_SUMS) * 8 + 6 * 4
+            (12 + POINCARE_RING + MAX_PERIOD + 3 * FOURIER_SUMS + 2 * FRICTION_SUMS) * 8 + 6 * 4
         );
-        assert_eq!(std::mem::size_of::<LaneParams<f64>>(), 7 * 8 + 2 * 4);
+        assert_eq!(std::mem::size_of::<LaneParams<f64>>(), 9 * 8 + 4 * 4);
     }
 }

@@ -89,6 +89,26 @@ pub struct Metrics {
     pub iso6336: Option<IsoKv>,
     /// Shaft and bearing loads of a lane with a `[system]` (None: the SDOF).
     pub system: Option<SystemMetrics>,
+    /// Operating point as torque and power, friction loss and mesh efficiency (issue 23):
+    /// set by [`Metrics::set_friction`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction: Option<FrictionMetrics>,
+}
+
+/// The operating point's torque and power and the mesh's friction loss over the record window
+/// (issue 23).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct FrictionMetrics {
+    /// Pinion torque T1 = F_bt·r_b1 of the nominal load \[N·m\].
+    pub pinion_torque_nm: f64,
+    /// Nominal power T1·ω1 \[kW\].
+    pub power_kw: f64,
+    /// Coefficient of friction μ of the point (0 without friction).
+    pub friction_coefficient: f64,
+    /// 1 − mean friction power / mean input power over the record window.
+    pub mesh_efficiency: f64,
+    /// Mean friction power μ Σ_j |F_j| |s_j| (ω1 + ω2) over the record window \[W\].
+    pub friction_power_loss_w: f64,
 }
 
 /// Loads in the shafts and bearings of a lumped system over the record window (from the
@@ -557,6 +577,7 @@ pub fn finalize(
         max_tooth_force_n: f64::NAN,
         iso6336: None,
         system: None,
+        friction: None,
     }
 }
 
@@ -604,6 +625,41 @@ impl Metrics {
         self.pitch_line_velocity_m_s = pinion_speed_rad_s * pair.geometry.reference_radius_m[0];
         self.max_tooth_force_n = self.dynamic_factor * normal_load_n;
         self.iso6336 = pair.iso6336.map(|i| i.kv(rpm, normal_load_n));
+    }
+
+    /// Fills [`Metrics::friction`] (issue 23) from a lane's final state `s` on `pair` at `op`:
+    /// with the window means N̄ = ⟨Σ κ_j g_j⟩, Ā = ⟨Σ |g_j| A_j⟩, B̄ = ⟨Σ |g_j| B_j⟩ (µm of k_m
+    /// deflection), the pinion torque T1/r_b1 = N̄ + μ tan α_wt Ā + μ B̄, the input power
+    /// P_in = ω1 T1, the friction power P_fr = μ ω1 r_b1 (1 + r_b1/r_b2) B̄ and
+    /// η = 1 − P_fr/P_in. Without friction (μ = 0) η = 1 and P_fr = 0.
+    pub fn set_friction(
+        &mut self,
+        s: &LaneState<f64>,
+        sched: &Schedule,
+        pair: &super::PairModel,
+        op: &super::OperatingPoint,
+    ) {
+        let mu = op.friction_coefficient(pair);
+        let g = &pair.geometry;
+        let [rb1, rb2] = g.base_radius_m;
+        let w1 = op.pinion_speed_rad_s(pair);
+        let (eff, loss) = if mu > 0.0 {
+            let n = sched.record_steps() as f64;
+            let to_n = pair.mean_stiffness_n_per_m * 1e-6 / n;
+            let [nf, a, b] = s.friction.map(|x| x * to_n);
+            let t1 = nf + mu * g.working_pressure_angle_rad.tan() * a + mu * b;
+            let loss = mu * w1 * rb1 * (1.0 + rb1 / rb2) * b;
+            (1.0 - loss / (w1 * rb1 * t1), loss)
+        } else {
+            (1.0, 0.0)
+        };
+        self.friction = Some(FrictionMetrics {
+            pinion_torque_nm: op.pinion_torque_nm(pair),
+            power_kw: op.power_kw(pair),
+            friction_coefficient: mu,
+            mesh_efficiency: eff,
+            friction_power_loss_w: loss,
+        });
     }
 
     /// Fills [`Metrics::system`] from a system lane's final state (φ in µm of k_m deflection

@@ -9,6 +9,7 @@ pub use case::*;
 pub use mass::*;
 pub use spec::*;
 pub mod columns;
+pub mod friction;
 pub mod iso_kv;
 pub mod layout;
 mod metrics;

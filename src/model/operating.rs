@@ -34,13 +34,30 @@ impl std::fmt::Display for Speed {
     }
 }
 
+/// How the transmitted load was given (issue 23): as F_n/b, a pinion torque or a power.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoadInput {
+    /// `load_n_per_mm` (the point's `load_n_per_mm` itself).
+    LinePerMm,
+    /// `pinion_torque_nm` T1 \[N·m\].
+    TorqueNm(f64),
+    /// `power_kw` P \[kW\].
+    PowerKw(f64),
+}
+
 /// A resolved operating point (user-facing units as in the input).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct OperatingPoint {
     /// Speed.
     pub speed: Speed,
-    /// F_n/b \[N/mm\].
+    /// F_n/b \[N/mm\] (F_bt/b for helical pairs); from the torque or power when `load` says
+    /// so ([`resolve_load`](Self::resolve_load)).
     pub load_n_per_mm: f64,
+    /// How the load was given.
+    pub load: LoadInput,
+    /// Tooth friction (`[friction]`); `None`: frictionless.
+    pub friction: Option<super::friction::FrictionPoint>,
     /// δ \[µm\].
     pub backlash_um: f64,
     /// ξ.
@@ -94,8 +111,33 @@ impl OperatingPoint {
                 ))
             }
         };
+        let loads: Vec<String> = [
+            ("load_n_per_mm", o.load_n_per_mm),
+            ("pinion_torque_nm", o.pinion_torque_nm),
+            ("power_kw", o.power_kw),
+        ]
+        .iter()
+        .filter_map(|(k, v)| v.map(|v| format!("{k} = {v}")))
+        .collect();
+        if loads.len() > 1 {
+            return Err(Error::input(
+                "operating",
+                loads.join(", "),
+                "give only one of load_n_per_mm, pinion_torque_nm, power_kw",
+            ));
+        }
+        let load = match (o.pinion_torque_nm, o.power_kw) {
+            (Some(t), _) => LoadInput::TorqueNm(t),
+            (_, Some(p)) => LoadInput::PowerKw(p),
+            _ => LoadInput::LinePerMm,
+        };
         let p = OperatingPoint {
             speed,
+            load,
+            friction: spec
+                .friction
+                .as_ref()
+                .map(super::friction::FrictionPoint::from_spec),
             load_n_per_mm: o.load_n_per_mm.unwrap_or(DEFAULT_LOAD_N_PER_MM),
             backlash_um: o.backlash_um.unwrap_or(default_backlash_um),
             damping_ratio: spec.dynamics.damping_ratio.unwrap_or(DEFAULT_DAMPING_RATIO),
@@ -110,6 +152,8 @@ impl OperatingPoint {
     pub fn placeholder() -> Self {
         OperatingPoint {
             speed: Speed::Ratio(1.0),
+            load: LoadInput::LinePerMm,
+            friction: None,
             load_n_per_mm: DEFAULT_LOAD_N_PER_MM,
             backlash_um: 0.0,
             damping_ratio: DEFAULT_DAMPING_RATIO,
@@ -126,8 +170,17 @@ impl OperatingPoint {
             Speed::Rpm(n) => require_positive("operating.pinion_speed_rpm", n)?,
             Speed::Ratio(r) => require_positive("operating.speed_ratio", r)?,
         }
-        require_positive("operating.load_n_per_mm", self.load_n_per_mm)?;
-        crate::validity::check("operating.load_n_per_mm", self.load_n_per_mm)?;
+        match self.load {
+            LoadInput::LinePerMm => {
+                require_positive("operating.load_n_per_mm", self.load_n_per_mm)?;
+                crate::validity::check("operating.load_n_per_mm", self.load_n_per_mm)?;
+            }
+            LoadInput::TorqueNm(t) => require_positive("operating.pinion_torque_nm", t)?,
+            LoadInput::PowerKw(p) => require_positive("operating.power_kw", p)?,
+        }
+        if let Some(f) = &self.friction {
+            f.validate()?;
+        }
         require_non_negative("operating.backlash_um", self.backlash_um)?;
         require_non_negative("dynamics.damping_ratio", self.damping_ratio)?;
         if self.damping_ratio >= 1.0 {
@@ -153,6 +206,41 @@ impl OperatingPoint {
             ));
         }
         Ok(())
+    }
+
+    /// Sets `load_n_per_mm` from the torque or power on `pair` (F_bt/b = T1/(r_b1·b), r_b1 the
+    /// transverse base radius; T1 = P/ω1); a point given as F_n/b is left as it is.
+    pub fn resolve_load(&mut self, pair: &PairModel) {
+        let t = match self.load {
+            LoadInput::LinePerMm => return,
+            LoadInput::TorqueNm(t) => t,
+            LoadInput::PowerKw(p) => p * 1e3 / self.pinion_speed_rad_s(pair),
+        };
+        self.load_n_per_mm =
+            t / (pair.geometry.base_radius_m[0] * pair.geometry.spec.face_width_mm);
+    }
+
+    /// The pinion torque T1 = F_bt·r_b1 \[N·m\] of the (resolved) load on `pair`.
+    pub fn pinion_torque_nm(&self, pair: &PairModel) -> f64 {
+        match self.load {
+            LoadInput::TorqueNm(t) => t,
+            _ => self.normal_load_n(pair) * pair.geometry.base_radius_m[0],
+        }
+    }
+
+    /// The transmitted power P = T1·ω1 \[kW\].
+    pub fn power_kw(&self, pair: &PairModel) -> f64 {
+        match self.load {
+            LoadInput::PowerKw(p) => p,
+            _ => self.pinion_torque_nm(pair) * self.pinion_speed_rad_s(pair) * 1e-3,
+        }
+    }
+
+    /// The coefficient of friction μ of this point on `pair` (0 without friction).
+    pub fn friction_coefficient(&self, pair: &PairModel) -> f64 {
+        self.friction.map_or(0.0, |f| {
+            f.coefficient_at(pair, self.load_n_per_mm, self.pinion_speed_rad_s(pair))
+        })
     }
 
     /// Speed ratio Ω = f_mesh/f_n for `pair`.
@@ -210,7 +298,7 @@ impl OperatingPoint {
                 .sum();
             (load_um - ke) / ksum
         });
-        LaneParams::new(
+        let mut lane = LaneParams::new(
             &LaneInputs {
                 speed_ratio: omega,
                 damping_ratio: self.damping_ratio,
@@ -223,6 +311,19 @@ impl OperatingPoint {
             },
             table,
             nodes.slots,
-        )
+        );
+        // Friction (issue 23): the gains; the caller points `friction_table` at the pair's
+        // friction table. μ = 0 leaves the lane frictionless (the frictionless kernel).
+        let mu = self.friction_coefficient(pair);
+        if mu > 0.0 {
+            (lane.friction_sign_gain, lane.friction_slide_gain) =
+                super::friction::lane_gains(pair, mu);
+        }
+        lane
+    }
+
+    /// True when this point runs the friction kernel on `pair` (μ > 0).
+    pub fn has_friction(&self, pair: &PairModel) -> bool {
+        self.friction_coefficient(pair) > 0.0
     }
 }

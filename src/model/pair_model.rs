@@ -107,6 +107,11 @@ pub struct PairModel {
     /// The lumped system around the mesh and its modes (`[system]` with shafts or flexible
     /// bearings); `None`: the SDOF.
     pub system: Option<SystemResolution>,
+    /// Inertia shares [w1, w2] = m_e·[r_b1²/J1, r_b2²/J2] (w1 + w2 = 1) of the pinion and the
+    /// wheel, for the friction torques (issue 23): from `[dynamics] inertia_kg_m2`, else the
+    /// solid blanks' proportion (also when `natural_frequency_hz` or `equivalent_mass_kg` fixes
+    /// m_e).
+    pub inertia_shares: [f64; 2],
     /// Loaded-TE summaries by load, computed once per pair and load.
     static_te: StaticTeCache,
 }
@@ -324,7 +329,18 @@ impl PairModel {
             .as_ref()
             .map(|i| super::iso_kv::IsoPair::new(i, &geometry, material, modelled_ca))
             .transpose()?;
+        let inertia_shares = {
+            let j = case
+                .spec
+                .dynamics
+                .inertia_kg_m2
+                .unwrap_or_else(|| geometry.solid_blank_inertia_kg_m2(material));
+            let [r1, r2] = geometry.base_radius_m;
+            let (a, b) = (r1 * r1 / j[0], r2 * r2 / j[1]);
+            [a / (a + b), b / (a + b)]
+        };
         Ok(Self {
+            inertia_shares,
             geometry,
             material: material.clone(),
             source,
@@ -360,7 +376,7 @@ impl PairModel {
 
     /// True when some slot has a non-zero unloaded gap (relief or a user STE table), so the node
     /// table needs per-pair labels at φ = 1 → 0.
-    fn has_slot_gaps(&self) -> bool {
+    pub(crate) fn has_slot_gaps(&self) -> bool {
         self.ste.is_some() || self.modification.as_ref().is_some_and(|m| !m.is_zero())
     }
 

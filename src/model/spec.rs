@@ -43,6 +43,9 @@ pub struct CaseSpec {
     /// Shafts, drive inertias and bearings around the mesh (none: the seed's SDOF).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub system: Option<super::system::SystemSpec>,
+    /// Tooth friction (none: frictionless, today's model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction: Option<super::friction::FrictionSpec>,
 }
 
 /// `pair = "pairs/gp1.toml"` or an inline `[pair]` table.
@@ -114,7 +117,12 @@ pub struct OperatingSpec {
     /// Mesh frequency / natural frequency Ω (= ISO 6336's resonance ratio N).
     pub speed_ratio: Option<f64>,
     /// Transmitted load per face width F_n/b \[N/mm\], along the line of action; default 10.
+    /// At most one of `load_n_per_mm`, `pinion_torque_nm`, `power_kw`.
     pub load_n_per_mm: Option<f64>,
+    /// Pinion torque T1 \[N·m\]: F_n/b = T1/(r_b1·b) (r_b1 the transverse base radius).
+    pub pinion_torque_nm: Option<f64>,
+    /// Transmitted power P \[kW\] at the pinion: T1 = P/ω1.
+    pub power_kw: Option<f64>,
     /// Total backlash δ along the line of action \[µm\]; default: the geometric backlash of the
     /// pair's centre distance (0 at the zero-backlash centre distance).
     pub backlash_um: Option<f64>,
@@ -266,7 +274,7 @@ pub type BareKeys<'a> = &'a dyn Fn(&str, &toml::Value) -> std::result::Result<&'
 
 /// The names a case (or sweep) document has at its top level: a `--set` key without a dot
 /// that is one of these is a top-level key, not a bare name.
-pub const TOP_LEVEL: [&str; 10] = [
+pub const TOP_LEVEL: [&str; 11] = [
     "pair",
     "material",
     "dynamics",
@@ -277,14 +285,19 @@ pub const TOP_LEVEL: [&str; 10] = [
     "stiffness",
     "sweep",
     "output",
+    "friction",
 ];
 
 /// Keys of which a file gives exactly one: a `--set` of one replaces the others of its group
 /// (`--set operating.speed_ratio=0.9` replaces the file's `pinion_speed_rad_s`).
-const ONE_OF: [(&str, &[&str]); 2] = [
+const ONE_OF: [(&str, &[&str]); 3] = [
     (
         "operating",
         &["pinion_speed_rad_s", "pinion_speed_rpm", "speed_ratio"],
+    ),
+    (
+        "operating",
+        &["load_n_per_mm", "pinion_torque_nm", "power_kw"],
     ),
     (
         "dynamics",

@@ -119,6 +119,45 @@ pub const STIFFNESS_RIPPLE: ColumnInfo = ColumnInfo {
     doc: "peak-to-peak ripple of the pair's total mesh stiffness over its mean k_m (written when the plan has a helical pair)",
 };
 
+/// `mesh_efficiency` (issue 23): 1 − mean friction power / mean input power.
+pub const MESH_EFFICIENCY: ColumnInfo = ColumnInfo {
+    name: "mesh_efficiency",
+    label: "mesh efficiency η",
+    kind: ColumnKind::Number,
+    doc: "1 − mean friction power / mean input power over the record window (sweeps with [friction] or a torque/power load only)",
+};
+
+/// `friction_power_loss_w` (issue 23): the mean friction power.
+pub const FRICTION_LOSS: ColumnInfo = ColumnInfo {
+    name: "friction_power_loss_w",
+    label: "friction power loss [W]",
+    kind: ColumnKind::Number,
+    doc: "mean tooth-friction power μ Σ|F_j||s_j|(ω1 + ω2) over the record window (sweeps with [friction] or a torque/power load only)",
+};
+
+/// The friction output columns (issue 23).
+pub const FRICTION_COLUMNS: [ColumnInfo; 2] = [MESH_EFFICIENCY, FRICTION_LOSS];
+
+/// The operating columns a friction or torque/power sweep writes when they are not swept
+/// (issue 23): F_n/b, T1, P, μ.
+const OPERATING_COLUMNS: [&str; 4] = [
+    "load_n_per_mm",
+    "pinion_torque_nm",
+    "power_kw",
+    "friction_coefficient",
+];
+
+/// The operating columns of `plan` not already written as swept inputs (issue 23).
+fn operating_columns(plan: &Plan) -> Vec<&'static str> {
+    if !plan.has_friction_columns() {
+        return Vec::new();
+    }
+    OPERATING_COLUMNS
+        .into_iter()
+        .filter(|n| !plan.axes.iter().any(|a| a.columns.iter().any(|c| c.name == *n)))
+        .collect()
+}
+
 /// Per-pair (structural) output columns.
 pub const PAIR_COLUMNS: [ColumnInfo; 1] = [STIFFNESS_RIPPLE];
 
@@ -132,6 +171,7 @@ pub fn lookup(name: &str) -> Option<&'static ColumnInfo> {
     RUN_COLUMNS
         .iter()
         .chain(&PAIR_COLUMNS)
+        .chain(&FRICTION_COLUMNS)
         .find(|c| c.name == name)
         .or_else(|| input_column(name))
         .or_else(|| metric(name).map(|m| &m.info))
@@ -143,6 +183,7 @@ pub fn is_output_column(name: &str) -> bool {
         || name == "converged"
         || name == STATIC_TE_PP.name
         || name == STATIC_TE_MEAN.name
+        || FRICTION_COLUMNS.iter().any(|c| c.name == name)
         || crate::model::is_response_metric(name)
 }
 
@@ -185,6 +226,10 @@ pub fn header(plan: &Plan) -> Vec<String> {
         c.push(STATIC_TE_PP.name.into());
         c.push(STATIC_TE_MEAN.name.into());
     }
+    if plan.has_friction_columns() {
+        c.extend(operating_columns(plan).iter().map(|n| n.to_string()));
+        c.extend(FRICTION_COLUMNS.iter().map(|x| x.name.to_string()));
+    }
     c
 }
 
@@ -207,6 +252,8 @@ pub struct ResultRow {
     pub metrics: Metrics,
     /// Loaded TE \[pp, mean\] \[µm\] at the point's load (sweeps with a `[modification]`).
     pub static_te: Option<[f64; 2]>,
+    /// Issue 23: the operating and friction cells (plans with friction or a torque/power load).
+    pub friction: Vec<Cell>,
 }
 
 impl ResultRow {
@@ -262,6 +309,26 @@ impl ResultRow {
         if let (Some(r), Some(st)) = (&combo.pair.system, sys) {
             m.set_system(r, st);
         }
+        m.set_friction(state, &plan.schedule, &combo.pair, &op);
+        let friction = if plan.has_friction_columns() {
+            let f = m.friction.unwrap_or_default();
+            let mut cells: Vec<Cell> = operating_columns(plan)
+                .iter()
+                .map(|n| {
+                    Cell::Num(match *n {
+                        "load_n_per_mm" => op.load_n_per_mm,
+                        "pinion_torque_nm" => f.pinion_torque_nm,
+                        "power_kw" => f.power_kw,
+                        _ => f.friction_coefficient,
+                    })
+                })
+                .collect();
+            cells.push(Cell::Num(f.mesh_efficiency));
+            cells.push(Cell::Num(f.friction_power_loss_w));
+            cells
+        } else {
+            Vec::new()
+        };
         let idx = plan.indices(point);
         let mut inputs = Vec::new();
         let mut speed_in_rad_s = false;
@@ -314,6 +381,7 @@ impl ResultRow {
                     [f64::NAN; 2]
                 }
             }),
+            friction,
         }
     }
 
@@ -339,6 +407,7 @@ impl ResultRow {
             c.push(Cell::Num(pp));
             c.push(Cell::Num(mean));
         }
+        c.extend(self.friction.iter().cloned());
         c
     }
 
@@ -391,6 +460,7 @@ mod tests {
         let mut names: Vec<&str> = RUN_COLUMNS
             .iter()
             .chain(&PAIR_COLUMNS)
+            .chain(&FRICTION_COLUMNS)
             .map(|c| c.name)
             .collect();
         for k in super::super::keys::SWEEPABLE {

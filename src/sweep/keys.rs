@@ -7,7 +7,10 @@
 
 use crate::error::{Error, Result};
 use crate::model::columns::{ColumnInfo, ColumnKind};
-use crate::model::{OperatingPoint, Speed, NATURAL_FREQUENCY_COLUMN, SPEED_RATIO_COLUMN};
+use crate::model::friction::{FrictionModel, FrictionPoint};
+use crate::model::{
+    LoadInput, OperatingPoint, Speed, NATURAL_FREQUENCY_COLUMN, SPEED_RATIO_COLUMN,
+};
 
 /// What a sweepable key does to a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -54,6 +57,18 @@ pub enum LaneField {
     InitialDte,
     /// `initial.dte_velocity_mm_s` \[mm/s\].
     InitialVelocity,
+    /// `operating.pinion_torque_nm` \[N·m\] (issue 23).
+    Torque,
+    /// `operating.power_kw` \[kW\] (issue 23).
+    Power,
+    /// `friction.coefficient` \[-\] (issue 23).
+    FrictionCoefficient,
+    /// `friction.oil_viscosity_mpa_s` \[mPa·s\] (issue 23).
+    OilViscosity,
+    /// `friction.roughness_ra_um` \[µm\] (issue 23).
+    Roughness,
+    /// `friction.lubricant_factor` \[-\] (issue 23).
+    LubricantFactor,
 }
 
 /// The value type a key takes.
@@ -73,7 +88,19 @@ impl LaneField {
     /// Writes `x` (in the key's user units) into an operating point.
     pub fn set(self, p: &mut OperatingPoint, x: f64) {
         match self {
-            LaneField::Load => p.load_n_per_mm = x,
+            LaneField::Load => {
+                p.load = LoadInput::LinePerMm;
+                p.load_n_per_mm = x;
+            }
+            LaneField::Torque => p.load = LoadInput::TorqueNm(x),
+            LaneField::Power => p.load = LoadInput::PowerKw(x),
+            LaneField::FrictionCoefficient => match &mut p.friction {
+                Some(f) => f.coefficient = Some(x),
+                None => p.friction = Some(FrictionPoint::constant(x)),
+            },
+            LaneField::OilViscosity => friction_mut(p).oil_viscosity_mpa_s = Some(x),
+            LaneField::Roughness => friction_mut(p).roughness_ra_um = Some(x),
+            LaneField::LubricantFactor => friction_mut(p).lubricant_factor = x,
             LaneField::Backlash => p.backlash_um = x,
             LaneField::Damping => p.damping_ratio = x,
             LaneField::Ste => p.ste_amplitude_um = x,
@@ -86,6 +113,26 @@ impl LaneField {
     pub fn get(self, p: &OperatingPoint) -> f64 {
         match self {
             LaneField::Load => p.load_n_per_mm,
+            LaneField::Torque => match p.load {
+                LoadInput::TorqueNm(t) => t,
+                _ => f64::NAN,
+            },
+            LaneField::Power => match p.load {
+                LoadInput::PowerKw(x) => x,
+                _ => f64::NAN,
+            },
+            LaneField::FrictionCoefficient => {
+                p.friction.and_then(|f| f.coefficient).unwrap_or(f64::NAN)
+            }
+            LaneField::OilViscosity => p
+                .friction
+                .and_then(|f| f.oil_viscosity_mpa_s)
+                .unwrap_or(f64::NAN),
+            LaneField::Roughness => p
+                .friction
+                .and_then(|f| f.roughness_ra_um)
+                .unwrap_or(f64::NAN),
+            LaneField::LubricantFactor => p.friction.map_or(f64::NAN, |f| f.lubricant_factor),
             LaneField::Backlash => p.backlash_um,
             LaneField::Damping => p.damping_ratio,
             LaneField::Ste => p.ste_amplitude_um,
@@ -93,6 +140,18 @@ impl LaneField {
             LaneField::InitialVelocity => p.dte_velocity_mm_s,
         }
     }
+}
+
+/// The point's friction inputs, created as the ISO/TR 14179-2 model when absent (a swept
+/// lubricant or roughness input means that model).
+fn friction_mut(p: &mut OperatingPoint) -> &mut FrictionPoint {
+    p.friction.get_or_insert(FrictionPoint {
+        model: FrictionModel::Iso14179,
+        coefficient: None,
+        oil_viscosity_mpa_s: None,
+        roughness_ra_um: None,
+        lubricant_factor: 1.0,
+    })
 }
 
 impl SpeedKind {
@@ -177,6 +236,25 @@ const WHEEL_BEARING_C: ColumnInfo = col(
     "total radial clearance of the wheel bearing",
 );
 
+/// `pinion_torque_nm`: the pinion torque T1 (a key, and a derived results column, issue 23).
+pub const PINION_TORQUE: ColumnInfo = col(
+    "pinion_torque_nm",
+    "pinion torque T₁ [N·m]",
+    "pinion torque T_1 = F_bt·r_b1 of the nominal load",
+);
+/// `power_kw`: the transmitted power T1·ω1 (a key, and a derived results column).
+pub const POWER: ColumnInfo = col(
+    "power_kw",
+    "power P [kW]",
+    "transmitted power T_1·ω_1 at the pinion",
+);
+/// `friction_coefficient`: μ (a key, and the lane's μ in results of friction sweeps).
+pub const FRICTION_COEFFICIENT: ColumnInfo = col(
+    "friction_coefficient",
+    "friction coefficient μ",
+    "coefficient of tooth friction μ (constant, or ISO/TR 14179-2 μ_mz of the point)",
+);
+
 /// Every key a `[sweep]` table may name.
 pub const SWEEPABLE: &[KeyInfo] = &[
     key!(
@@ -213,6 +291,49 @@ pub const SWEEPABLE: &[KeyInfo] = &[
             "transmitted normal load per face width"
         )],
         Lane(LaneField::Load),
+        Number
+    ),
+    key!(
+        "operating.pinion_torque_nm",
+        [PINION_TORQUE],
+        Lane(LaneField::Torque),
+        Number
+    ),
+    key!("operating.power_kw", [POWER], Lane(LaneField::Power), Number),
+    key!(
+        "friction.coefficient",
+        [FRICTION_COEFFICIENT],
+        Lane(LaneField::FrictionCoefficient),
+        Number
+    ),
+    key!(
+        "friction.oil_viscosity_mpa_s",
+        [col(
+            "oil_viscosity_mpa_s",
+            "oil viscosity η_oil [mPa·s]",
+            "dynamic oil viscosity at the operating temperature (ISO/TR 14179-2 μ_mz)"
+        )],
+        Lane(LaneField::OilViscosity),
+        Number
+    ),
+    key!(
+        "friction.roughness_ra_um",
+        [col(
+            "roughness_ra_um",
+            "roughness R_a [µm]",
+            "arithmetic mean roughness of both flanks (ISO/TR 14179-2 μ_mz)"
+        )],
+        Lane(LaneField::Roughness),
+        Number
+    ),
+    key!(
+        "friction.lubricant_factor",
+        [col(
+            "lubricant_factor",
+            "lubricant factor X_L",
+            "lubricant factor X_L of ISO/TR 14179-2 (1 for mineral oil)"
+        )],
+        Lane(LaneField::LubricantFactor),
         Number
     ),
     key!(

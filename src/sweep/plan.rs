@@ -18,6 +18,7 @@
 //!   work-balanced ranges that never split a line; [`Plan::chunks`] splits a range into chunks
 //!   of at most `chunk_lanes` units — the granularity of on-disk progress and resume.
 
+use super::keys::LaneField;
 use super::spec::{Axis, AxisValue, Continuation, Role, SweepFile};
 use crate::error::{Error, Result};
 use crate::model::layout::{LaneParams, SystemParams};
@@ -58,6 +59,8 @@ pub struct Combo {
     pub base: OperatingPoint,
     /// Node table index.
     pub table: u32,
+    /// Friction node table index (issue 23), for a combination with `[friction]`.
+    pub friction_table: Option<u32>,
 }
 
 /// A unit of work: consecutive points marched in order (continuation) or one point.
@@ -204,6 +207,24 @@ impl Plan {
             .checked_mul(combos_n)
             .filter(|p| *p <= 1usize << 40)
             .ok_or_else(|| Error::input("sweep", "(grid)", "the grid has more than 2^40 points"))?;
+        // Issue 23: one way to give the load.
+        let loads: Vec<&str> = axes
+            .iter()
+            .filter(|a| {
+                matches!(
+                    a.role,
+                    Role::Lane(LaneField::Load | LaneField::Torque | LaneField::Power)
+                )
+            })
+            .map(|a| a.written.as_str())
+            .collect();
+        if loads.len() > 1 {
+            return Err(Error::input(
+                "sweep",
+                loads.join(", "),
+                "give only one of load_n_per_mm, pinion_torque_nm, power_kw",
+            ));
+        }
         let resolver = Resolver::new(&file, &axes, structural, speed_axis);
         // 1. Each structural value on its own, so an error names its key and value.
         resolver.check_each_value()?;
@@ -214,7 +235,8 @@ impl Plan {
         // 4. The schedule.
         let (schedule, warnings) = resolve_schedule(&file, &axes, structural, &combos)?;
         // 5. Node tables, one per distinct pair.
-        let tables = node_tables(&mut combos, &stiffness_ids, schedule.steps_per_mesh)?;
+        let mut tables = node_tables(&mut combos, &stiffness_ids, schedule.steps_per_mesh)?;
+        friction_tables(&mut combos, &mut tables, schedule.steps_per_mesh)?;
         let combos_have_modification = combos.iter().any(|c| c.pair.modification.is_some());
         let static_te = resolver.modification_axes || combos_have_modification;
         let mut plan = Plan {
@@ -254,13 +276,26 @@ impl Plan {
         for (a, &i) in self.axes[self.structural..].iter().zip(&idx) {
             apply_lane(&mut op, a, &a.values[i]);
         }
+        op.resolve_load(&combo.pair);
         (combo, op)
     }
 
     /// The lane parameters of a grid point (from the case's initial state).
     pub fn lane(&self, point: usize) -> LaneParams<f64> {
         let (c, op) = self.point(point);
-        op.lane_params(&c.pair, &self.tables[c.table as usize], c.table)
+        let mut l = op.lane_params(&c.pair, &self.tables[c.table as usize], c.table);
+        if let (Some(t), true) = (c.friction_table, op.has_friction(&c.pair)) {
+            l.friction_table = t;
+        }
+        l
+    }
+
+    /// True when results.csv carries the operating and friction columns (issue 23): some
+    /// combination has `[friction]` or gives the load as a torque or a power.
+    pub fn has_friction_columns(&self) -> bool {
+        self.combos.iter().any(|c| {
+            c.base.friction.is_some() || !matches!(c.base.load, crate::model::LoadInput::LinePerMm)
+        })
     }
 
     /// The lumped-system parameters of a grid point's lane `lane` (`None`: an SDOF pair).
@@ -553,6 +588,10 @@ impl<'a> Resolver<'a> {
         }
         // A lane axis's first value breaks a rule: name the sweep key.
         base.validate().map_err(|e| self.name_the_key(e))?;
+        base.resolve_load(&pair);
+        if base.friction.is_some() {
+            crate::model::friction::check_supported(&pair)?;
+        }
         // The document names pair files by path only: hash what they resolved to (the pair,
         // its material, k_m, m_e, f_n), so a changed pair file is a different plan.
         let text = format!(
@@ -634,6 +673,7 @@ impl<'a> Resolver<'a> {
                 pair: r.pair,
                 base: r.base,
                 table: 0,
+                friction_table: None,
             });
             docs.push(r.text);
             stiffness_ids.push(r.stiffness_id);
@@ -704,6 +744,29 @@ fn resolve_schedule(
         warnings.extend(schedule.transient_warning(f64::INFINITY));
     }
     Ok((schedule, warnings))
+}
+
+/// Friction (issue 23): the friction node tables of the combinations with `[friction]`,
+/// appended to `tables` (deduplicated), and each such combination's index.
+fn friction_tables(
+    combos: &mut [Combo],
+    tables: &mut Vec<NodeTable>,
+    steps_per_mesh: u32,
+) -> Result<()> {
+    let first = tables.len();
+    for c in combos.iter_mut().filter(|c| c.base.friction.is_some()) {
+        let t = c
+            .pair
+            .friction_table(steps_per_mesh, &tables[c.table as usize])?;
+        c.friction_table = Some(match tables[first..].iter().position(|x| *x == t) {
+            Some(i) => (first + i) as u32,
+            None => {
+                tables.push(t);
+                (tables.len() - 1) as u32
+            }
+        });
+    }
+    Ok(())
 }
 
 /// The node tables of the combinations, one per distinct pair (found by hash: a relief grid

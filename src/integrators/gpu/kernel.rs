@@ -50,6 +50,9 @@ pub struct Rk4Kernel {
     /// pipeline takes about 0.9 s on lavapipe (measured on 2 busy cores), so all 24 up front
     /// would add an estimated 10–20 s to every engine start, for runs that mostly never use them.
     sys_pipelines: [PipelineSet<OnceLock<wgpu::ComputePipeline>>; MAX_DOF - 1],
+    /// Friction (issue 23): the SDOF pipelines with `FRICTION` = true (spectrum on), compiled
+    /// on first use.
+    fric_pipelines: PipelineSet<OnceLock<wgpu::ComputePipeline>>,
     /// The shader module and pipeline layout the lazy pipelines are compiled from.
     module: wgpu::ShaderModule,
     pipeline_layout: wgpu::PipelineLayout,
@@ -193,7 +196,7 @@ impl Rk4Kernel {
                     &pipeline_layout,
                     &module,
                     workgroup_size,
-                    (s, 1, u, true),
+                    (s, 1, u, true, false),
                 )
             })
         });
@@ -205,6 +208,7 @@ impl Rk4Kernel {
             pipelines,
             core_pipelines: Default::default(),
             sys_pipelines: Default::default(),
+            fric_pipelines: Default::default(),
             module,
             pipeline_layout,
             device: device.clone(),
@@ -217,22 +221,29 @@ impl Rk4Kernel {
     /// The pipeline for lanes with `slots` tooth-pair slots (1..=3) and `dof` coordinates
     /// (1..=MAX_DOF), reading the tables from the uniform copy when `uniform_tables`, with the
     /// spectrum sums when `spectrum` (lumped-system pipelines always have them). All but the
-    /// SDOF spectrum pipelines are compiled on their first use.
+    /// SDOF spectrum pipelines are compiled on their first use. `friction` (issue 23; SDOF
+    /// only): the friction pipeline (spectrum always on).
     pub fn pipeline(
         &self,
         slots: u32,
         dof: u32,
         uniform_tables: bool,
         spectrum: bool,
+        friction: bool,
     ) -> Result<&wgpu::ComputePipeline> {
         if !(1..=3).contains(&slots) {
             return Err(Error::input("slots", slots, "must be 1, 2 or 3"));
         }
+        if friction && dof != 1 {
+            return Err(Error::input("dof", dof, "friction lanes have 1 coordinate"));
+        }
         let (s, u) = (slots as usize - 1, uniform_tables as usize);
         match dof as usize {
-            1 if spectrum => Ok(&self.pipelines[s][u]),
+            1 if spectrum && !friction => Ok(&self.pipelines[s][u]),
             d @ 1..=MAX_DOF => {
-                let cell = if d == 1 {
+                let cell = if friction {
+                    &self.fric_pipelines[s][u]
+                } else if d == 1 {
                     &self.core_pipelines[s][u]
                 } else {
                     &self.sys_pipelines[d - 2][s][u]
@@ -246,7 +257,7 @@ impl Rk4Kernel {
                     &self.pipeline_layout,
                     &self.module,
                     self.workgroup_size,
-                    (slots, dof, uniform_tables, spectrum || d > 1),
+                    (slots, dof, uniform_tables, spectrum || d > 1 || friction, friction),
                 );
                 if let Some(e) = pollster::block_on(scope.pop()) {
                     return Err(Error::Gpu(format!(
@@ -267,7 +278,7 @@ fn compile(
     layout: &wgpu::PipelineLayout,
     module: &wgpu::ShaderModule,
     workgroup_size: u32,
-    (slots, dof, uniform, spectrum): (u32, u32, bool, bool),
+    (slots, dof, uniform, spectrum, friction): (u32, u32, bool, bool, bool),
 ) -> wgpu::ComputePipeline {
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some("rk4"),
@@ -281,6 +292,7 @@ fn compile(
                 ("TABLES_IN_UNIFORM", uniform as u8 as f64),
                 ("DOF", dof as f64),
                 ("SPECTRUM", spectrum as u8 as f64),
+                ("FRICTION", friction as u8 as f64),
             ],
             // The kernel uses no workgroup memory.
             zero_initialize_workgroup_memory: false,

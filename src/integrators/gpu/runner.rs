@@ -16,6 +16,7 @@ use super::kernel::{Rk4Kernel, SYSTEM_PARAMS_F32_BYTES, SYSTEM_STATE_F32_BYTES};
 use crate::error::{Error, Result};
 use crate::integrators::{kernel as cpu_kernel, Batch, Control, Finals};
 use crate::model::layout::{
+    NO_FRICTION,
     ChunkUniform, LaneParams, LaneState, SystemParams, SystemState, LANE_PARAMS_F32_BYTES,
     LANE_STATE_F32_BYTES, MAX_DOF, MAX_PERIOD, NODE_STRIDE,
 };
@@ -129,6 +130,31 @@ pub struct PlannedBatch {
     pub dof: u32,
     /// The batch's tables fit the uniform copy and are read from it.
     pub uniform_tables: bool,
+    /// Friction lanes (issue 23): each lane's friction table follows its stiffness table
+    /// ([`interleave_friction`]); selects the friction pipeline.
+    pub friction: bool,
+}
+
+/// Friction (issue 23): `batch` with each friction lane's stiffness and friction tables copied
+/// to two consecutive indices (t, t + 1) after the batch's own tables, so a planned batch's
+/// table range holds both; frictionless lanes keep theirs.
+pub fn interleave_friction(batch: &Batch) -> Batch {
+    let mut out = batch.clone();
+    let mut at: std::collections::HashMap<(u32, u32), u32> = Default::default();
+    for l in out
+        .lanes
+        .iter_mut()
+        .filter(|l| l.friction_table != NO_FRICTION)
+    {
+        let t = *at.entry((l.table, l.friction_table)).or_insert_with(|| {
+            out.tables.push(batch.tables[l.table as usize].clone());
+            out.tables
+                .push(batch.tables[l.friction_table as usize].clone());
+            (out.tables.len() - 2) as u32
+        });
+        (l.table, l.friction_table) = (t, t + 1);
+    }
+    out
 }
 
 /// How a run's lanes map onto device lanes.
@@ -161,6 +187,15 @@ pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
                 "must be 1, 2 or 3",
             ));
         }
+        if l.friction_table != NO_FRICTION
+            && (l.friction_table != l.table + 1 || batch.dof(i) != 1)
+        {
+            return Err(Error::input(
+                format!("lanes[{i}].friction_table"),
+                l.friction_table,
+                "must follow the lane's table (interleave_friction) on an SDOF lane",
+            ));
+        }
         if batch.dof(i) as usize > MAX_DOF {
             return Err(Error::input(
                 format!("systems[{i}].dof"),
@@ -170,7 +205,10 @@ pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
         }
     }
     let mut order: Vec<usize> = (0..batch.lanes.len()).collect();
-    let key = |i: usize| (batch.lanes[i].slots, batch.dof(i), batch.lanes[i].table);
+    let key = |i: usize| {
+        let l = &batch.lanes[i];
+        (l.slots, batch.dof(i), l.friction_table != NO_FRICTION, l.table)
+    };
     order.sort_by_key(|&i| key(i));
     let mut slots = Vec::with_capacity(order.len() + wg);
     let mut source = Vec::with_capacity(order.len() + wg);
@@ -199,25 +237,38 @@ pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
     let mut batches: Vec<PlannedBatch> = Vec::new();
     let mut start = 0;
     while start < slots.len() {
-        let (s0, d0, t0) = key(source[start]);
+        let (s0, d0, f0, t0) = key(source[start]);
         let t0 = t0 as usize;
         let mut end = start;
         let mut t1 = t0;
+        // A friction lane also reads table t + 1 (its friction table).
+        let extra = f0 as usize;
         while end < slots.len() {
-            let (s, d, t) = key(source[end]);
+            let (s, d, f, t) = key(source[end]);
             let t = t as usize;
-            if s != s0 || d != d0 || end - start + wg > max_lanes || t + 1 - t0 > max_tables {
+            if s != s0
+                || d != d0
+                || f != f0
+                || end - start + wg > max_lanes
+                || t + 1 + extra - t0 > max_tables
+            {
                 break;
             }
             t1 = t;
             end += wg;
         }
+        if t1 + 1 + extra - t0 > max_tables {
+            return Err(Error::Gpu(
+                "a friction lane's two tables exceed the adapter's table binding".into(),
+            ));
+        }
         batches.push(PlannedBatch {
             lanes: start..end,
-            tables: t0..t1 + 1,
+            tables: t0..t1 + 1 + extra,
             slots: s0,
             dof: d0,
             uniform_tables,
+            friction: f0,
         });
         start = end;
     }
@@ -434,6 +485,13 @@ impl Runner {
                 ));
             }
         }
+        let interleaved;
+        let batch = if batch.lanes.iter().any(|l| l.friction_table != NO_FRICTION) {
+            interleaved = interleave_friction(batch);
+            &interleaved
+        } else {
+            batch
+        };
         let plan = plan(batch, &self.limits)?;
         let mut out = vec![LaneState::<f64>::default(); batch.lanes.len()];
         // SDOF lanes keep their initial system state (the CPU engine's `store` skips D = 1).
@@ -491,7 +549,8 @@ impl Runner {
             for pb in &plan.batches {
                 let n = pb.lanes.len();
                 let sys = pb.dof > 1;
-                let pipeline = kernel.pipeline(pb.slots, pb.dof, pb.uniform_tables, spectrum)?;
+                let pipeline =
+                    kernel.pipeline(pb.slots, pb.dof, pb.uniform_tables, spectrum, pb.friction)?;
                 let real = plan.lanes[pb.lanes.clone()]
                     .iter()
                     .filter(|s| s.is_some())
@@ -502,6 +561,9 @@ impl Runner {
                     .map(|&i| {
                         let mut p = batch.lanes[i].to_f32();
                         p.table -= pb.tables.start as u32;
+                        if p.friction_table != NO_FRICTION {
+                            p.friction_table -= pb.tables.start as u32;
+                        }
                         p
                     })
                     .collect();
