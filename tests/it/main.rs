@@ -8,6 +8,7 @@ mod cli_simulate;
 mod cli_stiffness;
 mod convergence;
 mod dynamics;
+mod friction;
 mod geometry;
 mod gpu;
 mod hardening2;
