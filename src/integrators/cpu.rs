@@ -201,7 +201,13 @@ where
     let tables: Vec<T<V>> = batch.kernel_tables(0..batch.tables.len());
     // Group lanes by table, friction table and coordinate count so each block shares one
     // table, one friction table and one D; pad the last block of a group.
-    let key = |i: usize| (batch.lanes[i].table, batch.lanes[i].friction_table, batch.dof(i));
+    let key = |i: usize| {
+        (
+            batch.lanes[i].table,
+            batch.lanes[i].friction_table,
+            batch.dof(i),
+        )
+    };
     let mut order: Vec<usize> = (0..batch.lanes.len()).collect();
     order.sort_by_key(|&i| key(i));
     let mut blocks: Vec<Vec<usize>> = Vec::new();
@@ -452,7 +458,8 @@ impl Trajectory<'_> {
         // The kernel table: 2M + 1 nodes (node 2M repeats node 0); friction (issue 23): the
         // friction table follows the stiffness table.
         let len = 2 * self.steps_per_mesh as usize * NODE_STRIDE;
-        let kernel_table = |t: &[f64]| -> Vec<f64> { t.iter().chain(&t[..NODE_STRIDE]).copied().collect() };
+        let kernel_table =
+            |t: &[f64]| -> Vec<f64> { t.iter().chain(&t[..NODE_STRIDE]).copied().collect() };
         let table = kernel_table(&self.table[..len]);
         let friction = p.friction_table != crate::model::layout::NO_FRICTION
             && self.table.len() >= 2 * len

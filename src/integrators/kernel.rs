@@ -803,7 +803,8 @@ pub fn advance<
             let (f, st) = observe::<V, S, G>(&q, nodes[2], &p);
             f_now = f;
             if FRIC {
-                let (total, sums) = friction_observe::<V, S, G>(&q, nodes[2], ftable_end(ftable, ph), &p);
+                let (total, sums) =
+                    friction_observe::<V, S, G>(&q, nodes[2], ftable_end(ftable, ph), &p);
                 f_now = total;
                 for (c, x) in cyc_fr.iter_mut().zip(sums) {
                     for g in 0..G {
@@ -987,7 +988,10 @@ pub fn friction_observe<V: Vector, const S: usize, const G: usize>(
         for j in 0..S {
             let u = backlash(base + V::splat(node[NODE_GAP + j]), p.d[g]);
             f = f + V::splat(node[NODE_KAPPA + j]) * u;
-            let (aj, bj) = (V::splat(fnode[NODE_KAPPA + j]), V::splat(fnode[NODE_GAP + j]));
+            let (aj, bj) = (
+                V::splat(fnode[NODE_KAPPA + j]),
+                V::splat(fnode[NODE_GAP + j]),
+            );
             let au = u.max(zero - u);
             fr = fr + au * (p.fr_sign[g] * aj + p.fr_slide[g] * bj);
             sa = sa + au * aj;
@@ -1007,8 +1011,8 @@ fn fold_friction<V: Vector, const G: usize>(
 ) {
     for (l, s) in lanes.iter_mut().enumerate() {
         let (g, i) = (l / V::LANES, l % V::LANES);
-        for k in 0..FRICTION_SUMS {
-            s.friction[k] = s.friction[k] + cyc[k][g].lane(i);
+        for (f, c) in s.friction.iter_mut().zip(cyc.iter()) {
+            *f += c[g].lane(i);
         }
     }
     *cyc = [[V::splat(V::T::ZERO); G]; FRICTION_SUMS];

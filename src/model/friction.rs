@@ -308,7 +308,13 @@ impl PairModel {
         // The per-pair labelling of the stiffness table (relief or STE table with per-pair
         // stiffness) keeps a pair in its slot across φ = 0; the slot-by-slot one wraps.
         let per_pair = !equal && (self.ste.is_some() || self.modification.is_some());
-        let wrap = |phase: f64| if per_pair { phase } else { phase.rem_euclid(1.0) };
+        let wrap = |phase: f64| {
+            if per_pair {
+                phase
+            } else {
+                phase.rem_euclid(1.0)
+            }
+        };
         // At a phase: the raw slot stiffness k_j [N/m] (the table's labelling), the slot's
         // sliding sign σ_j and |s_j|/r_b1 (equal sharing: slot 0 holds the means over the pairs
         // in contact), and a bit pattern of what is in contact.
@@ -385,7 +391,12 @@ impl PairModel {
     /// the pair's gaps; equal sharing for a mesh-total stiffness), rigid kinematics,
     /// η = 1 − P_fr/P_in with P_fr = μ Σ_j F_j |s_j| (ω1 + ω2) and
     /// P_in = ω1 Σ_j F_j (r_b1 + μ σ_j X1j), X1j = r_b1 tan α_wt + s_j (the pinion torque).
-    pub fn quasi_static_efficiency(&self, load_n_per_mm: f64, mu: f64, samples: usize) -> Result<f64> {
+    pub fn quasi_static_efficiency(
+        &self,
+        load_n_per_mm: f64,
+        mu: f64,
+        samples: usize,
+    ) -> Result<f64> {
         check_supported(self)?;
         let kin = Kinematics::of(self);
         let k = self.slot_stiffness_fn()?;

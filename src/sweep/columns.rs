@@ -154,7 +154,12 @@ fn operating_columns(plan: &Plan) -> Vec<&'static str> {
     }
     OPERATING_COLUMNS
         .into_iter()
-        .filter(|n| !plan.axes.iter().any(|a| a.columns.iter().any(|c| c.name == *n)))
+        .filter(|n| {
+            !plan
+                .axes
+                .iter()
+                .any(|a| a.columns.iter().any(|c| c.name == *n))
+        })
         .collect()
 }
 

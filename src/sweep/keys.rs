@@ -299,7 +299,12 @@ pub const SWEEPABLE: &[KeyInfo] = &[
         Lane(LaneField::Torque),
         Number
     ),
-    key!("operating.power_kw", [POWER], Lane(LaneField::Power), Number),
+    key!(
+        "operating.power_kw",
+        [POWER],
+        Lane(LaneField::Power),
+        Number
+    ),
     key!(
         "friction.coefficient",
         [FRICTION_COEFFICIENT],

@@ -257,7 +257,13 @@ impl Rk4Kernel {
                     &self.pipeline_layout,
                     &self.module,
                     self.workgroup_size,
-                    (slots, dof, uniform_tables, spectrum || d > 1 || friction, friction),
+                    (
+                        slots,
+                        dof,
+                        uniform_tables,
+                        spectrum || d > 1 || friction,
+                        friction,
+                    ),
                 );
                 if let Some(e) = pollster::block_on(scope.pop()) {
                     return Err(Error::Gpu(format!(

@@ -16,9 +16,8 @@ use super::kernel::{Rk4Kernel, SYSTEM_PARAMS_F32_BYTES, SYSTEM_STATE_F32_BYTES};
 use crate::error::{Error, Result};
 use crate::integrators::{kernel as cpu_kernel, Batch, Control, Finals};
 use crate::model::layout::{
-    NO_FRICTION,
     ChunkUniform, LaneParams, LaneState, SystemParams, SystemState, LANE_PARAMS_F32_BYTES,
-    LANE_STATE_F32_BYTES, MAX_DOF, MAX_PERIOD, NODE_STRIDE,
+    LANE_STATE_F32_BYTES, MAX_DOF, MAX_PERIOD, NODE_STRIDE, NO_FRICTION,
 };
 
 /// Loop iterations one invocation may run per dispatch. Mesa llvmpipe/lavapipe silently ends
@@ -187,8 +186,7 @@ pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
                 "must be 1, 2 or 3",
             ));
         }
-        if l.friction_table != NO_FRICTION
-            && (l.friction_table != l.table + 1 || batch.dof(i) != 1)
+        if l.friction_table != NO_FRICTION && (l.friction_table != l.table + 1 || batch.dof(i) != 1)
         {
             return Err(Error::input(
                 format!("lanes[{i}].friction_table"),
@@ -207,7 +205,12 @@ pub fn plan(batch: &Batch, limits: &BatchLimits) -> Result<Plan> {
     let mut order: Vec<usize> = (0..batch.lanes.len()).collect();
     let key = |i: usize| {
         let l = &batch.lanes[i];
-        (l.slots, batch.dof(i), l.friction_table != NO_FRICTION, l.table)
+        (
+            l.slots,
+            batch.dof(i),
+            l.friction_table != NO_FRICTION,
+            l.table,
+        )
     };
     order.sort_by_key(|&i| key(i));
     let mut slots = Vec::with_capacity(order.len() + wg);
