@@ -159,7 +159,7 @@ fn shader_validates_and_its_structs_match_layout_rs() {
         )
         + check_struct::<SystemParams<f32>>(&module, &layouter, SYSTEM_PARAMS_F32_BYTES)
         + check_struct::<SystemState<f32>>(&module, &layouter, SYSTEM_STATE_F32_BYTES);
-    assert_eq!(n, 9 + 23 + 8 + 9 + 4, "every member checked");
+    assert_eq!(n, 13 + 25 + 8 + 9 + 4, "every member checked");
     // The shader's constants equal the Rust ones.
     let konst = |name: &str| -> f64 {
         let c = module
