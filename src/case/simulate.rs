@@ -34,6 +34,10 @@ pub struct SimulateReport<'a> {
     pub normal_load_n_per_mm: Option<f64>,
     /// `damping_ratio` in the JSON object.
     pub damping_ratio: f64,
+    /// Issue 23: `pinion_torque_nm`, `power_kw`, `friction_coefficient`, `mesh_efficiency`,
+    /// `friction_power_loss_w` (cases with `[friction]` or a torque/power load).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub friction: Option<crate::model::FrictionMetrics>,
     /// The last `integration.poincare_samples` Poincaré samples x_d \[µm\], oldest first.
     pub poincare_um: Vec<f64>,
     /// Warnings about the run (a transient too short for the free response to decay).
@@ -61,6 +65,10 @@ pub fn simulate_report<'a>(
         load_n_per_mm: case.point.load_n_per_mm,
         normal_load_n_per_mm: normal_load(case),
         damping_ratio: case.point.damping_ratio,
+        friction: m.friction.filter(|_| {
+            case.point.friction.is_some()
+                || !matches!(case.point.load, crate::model::LoadInput::LinePerMm)
+        }),
         poincare_um: if m.converged {
             poincare_samples(state, case.file.spec.integration.poincare_count()?)
         } else {
@@ -173,7 +181,7 @@ fn timeseries_steps(case: &Case, every: u32, first: u64, last: u64) -> TimeSerie
     trajectory(
         &case.lane(),
         case.system_lane().as_ref(),
-        &case.nodes.data,
+        &case.trajectory_table(),
         sched.steps_per_mesh,
         last as u32,
         1,

@@ -59,7 +59,7 @@ pub fn spectrum(case: &Case) -> Spectrum {
     trajectory(
         &case.lane(),
         case.system_lane().as_ref(),
-        &case.nodes.data,
+        &case.trajectory_table(),
         m,
         sched.total_steps() as u32,
         d,

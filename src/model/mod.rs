@@ -8,6 +8,7 @@ pub use mass::*;
 pub use spec::*;
 pub mod columns;
 pub mod divergence;
+pub mod friction;
 pub mod iso_kv;
 pub mod layout;
 mod metrics;

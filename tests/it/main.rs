@@ -11,6 +11,7 @@ mod cli_stiffness;
 mod convergence;
 mod dynamics;
 mod export_views;
+mod friction;
 mod geometry;
 mod gpu;
 mod helical;

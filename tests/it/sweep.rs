@@ -758,3 +758,49 @@ fn metrics_core_leaves_the_spectrum_empty_and_every_other_column_equal() {
     );
     assert!(!bad_out.join("results.csv").exists());
 }
+
+/// A `pinion_speed_rpm` axis: one `pinion_speed_rpm` column holding the speeds as given (the
+/// metric column carries the axis value, as `speed_ratio` does), and every row as wide as the
+/// header (the column used to be written twice, and the run failed).
+#[test]
+fn an_rpm_axis_writes_one_column_with_the_given_speeds() {
+    let d = tempfile::tempdir().unwrap();
+    let small = std::fs::read_to_string(super::common::fixture("small.toml")).unwrap();
+    let body: String = small
+        .lines()
+        .take_while(|l| !l.starts_with("[[output"))
+        .map(|l| {
+            if l.starts_with("speed_ratio =") {
+                "pinion_speed_rpm = [3000, 4000.5]".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let f = d.path().join("rpm.toml");
+    std::fs::write(&f, body).unwrap();
+    let out = d.path().join("run");
+    super::common::sweep_cpu(&f, &out, &[]);
+    let mut r = csv::Reader::from_path(out.join("results.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    assert_eq!(
+        h.iter().filter(|c| *c == "pinion_speed_rpm").count(),
+        1,
+        "{h:?}"
+    );
+    let i = h.iter().position(|c| c == "pinion_speed_rpm").unwrap();
+    let mut speeds = std::collections::BTreeSet::new();
+    let mut n = 0;
+    for row in r.records() {
+        let row = row.unwrap();
+        assert_eq!(row.len(), h.len());
+        speeds.insert(row[i].to_string());
+        n += 1;
+    }
+    assert_eq!(n, 8);
+    assert_eq!(
+        speeds.into_iter().collect::<Vec<_>>(),
+        vec!["3000".to_string(), "4000.5".to_string()]
+    );
+}
