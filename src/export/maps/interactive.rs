@@ -1,6 +1,6 @@
 //! Maps as data for the HTML report ([`crate::export::html_report`]): the same cells, colours,
 //! colour range, categories and resonance lines as the PNG and SVG maps (built by the same
-//! [`MapData`] code), plus the results row behind each cell, so the page can redraw a map,
+//! `MapData` code), plus the results row behind each cell, so the page can redraw a map,
 //! switch its metric and show the row under the cursor.
 //!
 //! The JSON form ([`map_views`]):

@@ -72,8 +72,8 @@ impl Resonance {
 /// (frequency Hz, mesh energy fraction) in increasing frequency; empty for an SDOF pair. The
 /// mesh-dominant mode of a pair is the one with the largest fraction (as
 /// `ModalAnalysis::mesh_dominant`), f_n its frequency. Every pair must have the same number of
-/// modes, the same dominant one, the same ratios f_i/f_n (relative [`MODE_RATIO_TOL`]) and
-/// fractions (absolute [`MODE_RATIO_TOL`]); `Err` says why not. Labels give the mode's number
+/// modes, the same dominant one, the same ratios f_i/f_n (relative `MODE_RATIO_TOL`) and
+/// fractions (absolute `MODE_RATIO_TOL`); `Err` says why not. Labels give the mode's number
 /// (f₁ the lowest) and its mesh share, and its frequency in Hz where every pair has the same
 /// (within the same tolerance). No pairs, or SDOF pairs only: `Ok(vec![])`.
 pub fn shared_modes(pairs: &[Vec<(f64, f64)>]) -> Result<Vec<ModeLine>, String> {

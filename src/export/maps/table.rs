@@ -179,7 +179,7 @@ impl ResultsTable {
         }
     }
 
-    /// The cell as text (numbers as [`fmt_num`] writes them).
+    /// The cell as text (numbers as `fmt_num` writes them).
     pub fn text(&self, col: usize, row: usize) -> String {
         match &self.cols[col] {
             ColumnData::Num(v) => fmt_num(v[row]),
