@@ -16,6 +16,8 @@ const BACK: u32 = 2u;
 const STATUS_DIVERGED: u32 = 1u;
 // Floats per table node.
 const NODE_STRIDE: u32 = 8u;
+// Most spectrum orders of a run (Fourier sums: twice this).
+const MAX_SPECTRUM_ORDERS: u32 = 16u;
 // Coordinates of the largest lumped system (mesh, 2 shafts, 2 bearings).
 const MAX_DOF: u32 = 5u;
 // vec4s per table node.
@@ -65,9 +67,9 @@ struct LaneState {
     max_force: f32,
     ring: array<f32, 64>,
     maxdiff: array<f32, 16>,
-    fourier: array<f32, 10>,
-    fourier_c: array<f32, 10>,
-    cyc_fourier: array<f32, 10>,
+    fourier: array<f32, 32>,
+    fourier_c: array<f32, 32>,
+    cyc_fourier: array<f32, 32>,
     n_separated: u32,
     n_back: u32,
     n_impacts: u32,

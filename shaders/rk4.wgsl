@@ -9,7 +9,7 @@
 // `src/integrators/kernel.rs::advance` has this file's structure (with W lanes per block): the
 // same node indexing and stage nodes, backlash law, observe, segmented stepping to cycle ends,
 // force reuse on recorded steps, record window, blocked + Kahan sums, running Fourier sums
-// (orders 0.5..4, phasors from the nodes' pad floats), Poincaré ring and divergence rule; a test compares the f32 CPU engine with this kernel on lavapipe.
+// (the run's orders, phasors from the nodes' pad floats), Poincaré ring and divergence rule; a test compares the f32 CPU engine with this kernel on lavapipe.
 // Struct layouts come from `src/model/layout.rs` through the generated prelude.
 //
 // Equation (mesh-period time τ, q = x_d in µm, ' = d/dτ):
@@ -68,6 +68,16 @@ override DOF: u32 = 1u;
 // Integrate the running Fourier sums (the spectrum group of `MetricGroups`), set by the host per
 // pipeline: a run that reports no order amplitudes compiles them out.
 override SPECTRUM: bool = true;
+// --- nvh (issue 25): the run's spectrum orders (layout.rs SpectrumOrders, set per pipeline) ---
+// SPEC_N orders; half-order index h_r = 2k_r in byte r % 4 of SPEC_H{r / 4}; SPEC_POWERS
+// squarings of the half-order phasor (1 + the highest binary digit of the largest h).
+override SPEC_N: u32 = 5u;
+override SPEC_H0: u32 = 0x06040201u;
+override SPEC_H1: u32 = 8u;
+override SPEC_H2: u32 = 0u;
+override SPEC_H3: u32 = 0u;
+override SPEC_POWERS: u32 = 4u;
+// --- end nvh ---
 // The shared structs (ChunkUniform, LaneParams, LaneState, SystemParams, SystemState, Node), the
 // constants (MAX_PERIOD, contact and status codes, DIVERGED_SCALES, DIVERGED_FLOOR_UM, MAX_DOF,
 // NODE_VEC4S, UNIFORM_TABLE_VEC4S) and `unpack_node` are not declared here: the host prepends
@@ -288,50 +298,66 @@ fn kahan_add(sum: f32, comp: f32, x: f32) -> vec2<f32> {
     return vec2<f32>(t, (t - sum) - y);
 }
 
-// The running Fourier sums of one mesh cycle at the orders 0.5, 1, 2, 3, 4 (layout.rs
-// SPECTRUM_ORDERS): (Σ x cos, Σ x sin) per order, the half order without its cycle sign.
-struct Fourier {
-    h: vec2<f32>,
-    o1: vec2<f32>,
-    o2: vec2<f32>,
-    o3: vec2<f32>,
-    o4: vec2<f32>,
+// --- nvh (issue 25): Fourier sums at the run's orders ---
+// The running Fourier sums of one mesh cycle at the run's orders: (Σ x cos, Σ x sin) of order r
+// in element r (r < SPEC_N), the half orders without their cycle sign.
+alias Fourier = array<vec2<f32>, MAX_SPECTRUM_ORDERS>;
+
+// Half-order index h = 2k of order r.
+fn spec_half(r: u32) -> u32 {
+    var w = array<u32, 4>(SPEC_H0, SPEC_H1, SPEC_H2, SPEC_H3);
+    return (w[r / 4u] >> (8u * (r % 4u))) & 0xffu;
 }
 
 // Adds x times the phasors of the step ending at phase j/M (kernel.rs `order_phasors`), from the
-// exact half-order phasor (c, s) = (cos πj/M, sin πj/M): the integer orders are its powers.
+// exact half-order phasor (c, s) = (cos πj/M, sin πj/M): order h/2 is (c + i s)^h, the product
+// of the squarings pw[e] over h's binary digits, lowest first (spectrum.rs `phasor_power`).
 fn fourier_add(f: Fourier, x: f32, c: f32, s: f32) -> Fourier {
-    let c1 = c * c - s * s;
-    let s1 = 2.0 * c * s;
-    let c2 = c1 * c1 - s1 * s1;
-    let s2 = 2.0 * c1 * s1;
-    let c3 = c1 * c2 - s1 * s2;
-    let s3 = c1 * s2 + s1 * c2;
-    let c4 = c2 * c2 - s2 * s2;
-    let s4 = 2.0 * c2 * s2;
-    return Fourier(
-        f.h + x * vec2<f32>(c, s),
-        f.o1 + x * vec2<f32>(c1, s1),
-        f.o2 + x * vec2<f32>(c2, s2),
-        f.o3 + x * vec2<f32>(c3, s3),
-        f.o4 + x * vec2<f32>(c4, s4),
-    );
+    var pw: array<vec2<f32>, 7>;
+    pw[0] = vec2<f32>(c, s);
+    for (var e = 1u; e < SPEC_POWERS; e++) {
+        let a = pw[e - 1u];
+        pw[e] = vec2<f32>(a.x * a.x - a.y * a.y, 2.0 * a.x * a.y);
+    }
+    var out = f;
+    for (var r = 0u; r < SPEC_N; r++) {
+        let h = spec_half(r);
+        var z = vec2<f32>(0.0);
+        var first = true;
+        for (var e = 0u; e < SPEC_POWERS; e++) {
+            if (((h >> e) & 1u) == 1u) {
+                if (first) {
+                    z = pw[e];
+                    first = false;
+                } else {
+                    z = vec2<f32>(z.x * pw[e].x - z.y * pw[e].y, z.x * pw[e].y + z.y * pw[e].x);
+                }
+            }
+        }
+        out[r] = out[r] + x * z;
+    }
+    return out;
 }
 
 fn fourier_zero() -> Fourier {
-    return Fourier(vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0));
+    return Fourier();
 }
 
 fn fourier_load(i: u32) -> Fourier {
-    let c = states[i].cyc_fourier;
-    return Fourier(vec2<f32>(c[0], c[1]), vec2<f32>(c[2], c[3]), vec2<f32>(c[4], c[5]),
-        vec2<f32>(c[6], c[7]), vec2<f32>(c[8], c[9]));
+    var f = Fourier();
+    for (var r = 0u; r < SPEC_N; r++) {
+        f[r] = vec2<f32>(states[i].cyc_fourier[2u * r], states[i].cyc_fourier[2u * r + 1u]);
+    }
+    return f;
 }
 
 fn fourier_store(i: u32, f: Fourier) {
-    states[i].cyc_fourier = array<f32, 10>(f.h.x, f.h.y, f.o1.x, f.o1.y, f.o2.x, f.o2.y,
-        f.o3.x, f.o3.y, f.o4.x, f.o4.y);
+    for (var r = 0u; r < SPEC_N; r++) {
+        states[i].cyc_fourier[2u * r] = f[r].x;
+        states[i].cyc_fourier[2u * r + 1u] = f[r].y;
+    }
 }
+// --- end nvh ---
 
 // Kahan-folds cycle sum x into Fourier total r of lane i.
 fn fourier_fold(i: u32, r: u32, x: f32) {
@@ -342,7 +368,8 @@ fn fourier_fold(i: u32, r: u32, x: f32) {
 
 // End of a mesh cycle inside the record window (kernel.rs `end_cycle`): fold the cycle sums into
 // the totals and take a Poincaré sample. Touches global memory once per mesh cycle.
-fn end_cycle(i: u32, q: f32, cyc_sum: f32, cyc_sumsq: f32, cf: Fourier) {
+fn end_cycle(i: u32, q: f32, cyc_sum: f32, cyc_sumsq: f32, cyc_f: Fourier) {
+    var cf = cyc_f;
     let s1 = kahan_add(states[i].sum, states[i].sum_c, cyc_sum);
     states[i].sum = s1.x;
     states[i].sum_c = s1.y;
@@ -350,19 +377,14 @@ fn end_cycle(i: u32, q: f32, cyc_sum: f32, cyc_sumsq: f32, cf: Fourier) {
     states[i].sumsq = s2.x;
     states[i].sumsq_c = s2.y;
     let pc = states[i].poincare;
-    // Cycle n = pc − 1 of the window: the half order's phasor carries (−1)^n.
+    // Cycle n = pc − 1 of the window: the half orders' phasors carry (−1)^n.
     let sign = select(1.0, -1.0, (pc % 2u) == 0u);
     if (SPECTRUM) {
-        fourier_fold(i, 0u, sign * cf.h.x);
-        fourier_fold(i, 1u, sign * cf.h.y);
-        fourier_fold(i, 2u, cf.o1.x);
-        fourier_fold(i, 3u, cf.o1.y);
-        fourier_fold(i, 4u, cf.o2.x);
-        fourier_fold(i, 5u, cf.o2.y);
-        fourier_fold(i, 6u, cf.o3.x);
-        fourier_fold(i, 7u, cf.o3.y);
-        fourier_fold(i, 8u, cf.o4.x);
-        fourier_fold(i, 9u, cf.o4.y);
+        for (var r = 0u; r < SPEC_N; r++) {
+            let sg = select(1.0, sign, (spec_half(r) & 1u) == 1u); // nvh: half orders
+            fourier_fold(i, 2u * r, sg * cf[r].x);
+            fourier_fold(i, 2u * r + 1u, sg * cf[r].y);
+        }
     }
     for (var p = 1u; p <= MAX_PERIOD; p++) {
         if (pc >= p) {
@@ -490,7 +512,7 @@ fn integrate(first: u32, i: u32, lane: u32) {
         for (var r = 0u; r < MAX_PERIOD; r++) {
             states[i].maxdiff[r] = 0.0;
         }
-        for (var r = 0u; r < 10u; r++) {
+        for (var r = 0u; r < 2u * SPEC_N; r++) {
             states[i].fourier[r] = 0.0;
             states[i].fourier_c[r] = 0.0;
         }

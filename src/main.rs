@@ -25,6 +25,7 @@ fn outputs(cli: &Cli) -> Vec<PathBuf> {
         Command::Map(a) => vec![a.out.clone()],
         Command::Curve(a) => vec![a.out.clone()],
         Command::Bifurcation(a) => vec![a.out.clone()],
+        Command::Campbell(a) => vec![a.out_file()],
         Command::Simulate(a) => a.out.iter().cloned().collect(),
         Command::Stiffness(a) => a.table.iter().chain(&a.plot).cloned().collect(),
         // The figures written beside the run's results.

@@ -39,6 +39,15 @@ pub struct Args {
     /// Accumulator groups: all (every metric column, the default) or core (no spectrum sums).
     #[arg(long, value_enum, default_value_t = MetricsArg::All)]
     pub metrics: MetricsArg,
+    /// Mesh orders of the spectrum sums, comma-separated (default 0.5,1,2,3,4; up to 16
+    /// multiples of 0.5): the cost of more orders (`[output] spectrum_orders`).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "K,K,…",
+        allow_negative_numbers = true
+    )]
+    pub spectrum_orders: Option<Vec<f64>>,
     /// Write the SDOF workload (table, lanes, schedule) and this engine's f64 results into DIR
     /// for the peers in `benches/peers/`, then exit without timing.
     #[arg(long, value_name = "DIR")]
@@ -66,6 +75,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         MetricsArg::All => gearsweep::model::layout::MetricGroups::ALL,
         MetricsArg::Core => gearsweep::model::layout::MetricGroups::CORE,
     };
+    if let Some(k) = &args.spectrum_orders {
+        batch.groups.orders =
+            gearsweep::model::layout::SpectrumOrders::new("--spectrum-orders", k)?;
+    }
     if let Some(dir) = &args.export_workload {
         if args.system {
             anyhow::bail!(

@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod bench;
+pub mod campbell;
 pub mod curve;
 pub mod devices;
 pub mod map;
@@ -41,6 +42,8 @@ pub enum Command {
     Curve(curve::Args),
     /// Draw a bifurcation diagram (Poincaré samples vs speed) from a sweep directory.
     Bifurcation(curve::BifArgs),
+    /// Draw the Campbell diagram (or the order map) of a sweep with a speed axis.
+    Campbell(campbell::Args),
     /// List GPU adapters (backend, type, driver, limits) that `--backend gpu` can use.
     Devices(devices::Args),
     /// Natural frequencies, mode shapes and mesh energy fractions of a case's system.
@@ -82,6 +85,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Map(a) => done(map::run(a)),
         Command::Curve(a) => done(curve::run(a)),
         Command::Bifurcation(a) => done(curve::run_bifurcation(a)),
+        Command::Campbell(a) => done(campbell::run(a)),
         Command::Merge(a) => done(merge::run(a)),
         Command::Modes(a) => done(modes::run(a)),
         Command::Stats(a) => done(stats::run(a)),

@@ -153,13 +153,19 @@ macro_rules! isa {
             >(
                 b: Block<'_, V, G>,
                 table: &[V::T],
-                Span { m, rb, k0, k1 }: Span,
+                Span {
+                    m,
+                    rb,
+                    k0,
+                    k1,
+                    orders,
+                }: Span,
             ) {
                 kernel::advance::<V, S, D, G, SPEC>(
                     b.lanes,
                     b.params,
                     (b.sys, b.sp),
-                    table,
+                    (table, &orders),
                     m,
                     rb,
                     k0,
@@ -202,7 +208,7 @@ where
         }
     }
     let total = sched.total_steps() as u32;
-    let spectrum = batch.groups.spectrum;
+    let spectrum = batch.groups.integrates_spectrum();
     type BlockResult<T> = Result<Vec<(usize, LaneState<f64>, SystemState<T>)>>;
     let results: Vec<BlockResult<T<V>>> = blocks
         .par_iter()
@@ -248,6 +254,7 @@ where
                     rb: sched.record_begin(),
                     k0: k,
                     k1: end,
+                    orders: batch.groups.orders,
                 };
                 let block = Block {
                     lanes: &mut lanes,
@@ -308,6 +315,8 @@ struct Span {
     rb: u32,
     k0: u32,
     k1: u32,
+    /// The spectrum orders (nvh, issue 25).
+    orders: crate::model::layout::SpectrumOrders,
 }
 
 /// Runs the kernel instantiation for a block's slot count (1..=3), coordinate count (1..=5)

@@ -42,6 +42,7 @@ use crate::model::layout::{
     DIVERGED_SCALES, FOURIER_SUMS, MAX_DOF, MAX_PERIOD, NODE_COS, NODE_GAP, NODE_KAPPA,
     NODE_STRIDE, NODE_TRIG, POINCARE_RING,
 };
+use crate::model::spectrum::{phasor_power, SpectrumOrders, PHASOR_POWERS};
 
 /// The backlash law g(u) for total backlash δ ≥ 0, branch-free.
 #[inline(always)]
@@ -436,18 +437,25 @@ pub fn begin_window<T: Real>(s: &mut LaneState<T>, q: T, force: T, state: u32) {
     s.poincare = 1;
 }
 
-/// The phasors (cos, sin)(2πkτ) of the step ending at phase j/M, for the orders
-/// k = 0.5, 1, 2, 3, 4 (`SPECTRUM_ORDERS`), without the half order's cycle sign, from the
-/// exact half-order phasor (c, s) = (cos πj/M, sin πj/M) read from the step's end and mid
-/// nodes: the integer orders are its powers (shader `order_phasors`).
+// --- nvh (issue 25): the run's spectrum orders (`SpectrumOrders`) ---
+/// The phasors (cos, sin)(2πkτ) of the step ending at phase j/M for the run's orders (in
+/// list order, pairs), without the half orders' cycle sign, from the exact half-order phasor
+/// (c, s) = (cos πj/M, sin πj/M) read from the step's end and mid nodes: order h/2 is
+/// (c + i s)^h by [`phasor_power`] (shader `order_phasors`); for the default orders 0.5, 1, 2,
+/// 3, 4 the same operations as before the orders were configurable.
 #[inline(always)]
-pub fn order_phasors<T: Real>(c: T, s: T) -> [T; FOURIER_SUMS] {
+pub fn order_phasors<T: Real>(c: T, s: T, orders: &SpectrumOrders) -> [T; FOURIER_SUMS] {
     let two = T::from_f64(2.0);
-    let (c1, s1) = (c * c - s * s, two * c * s);
-    let (c2, s2) = (c1 * c1 - s1 * s1, two * c1 * s1);
-    let (c3, s3) = (c1 * c2 - s1 * s2, c1 * s2 + s1 * c2);
-    let (c4, s4) = (c2 * c2 - s2 * s2, two * c2 * s2);
-    [c, s, c1, s1, c2, s2, c3, s3, c4, s4]
+    let mut pow = [(c, s); PHASOR_POWERS];
+    for e in 1..orders.powers() {
+        let (a, b) = pow[e - 1];
+        pow[e] = (a * a - b * b, two * a * b);
+    }
+    let mut z = [T::ZERO; FOURIER_SUMS];
+    for (r, &h) in orders.halves().iter().enumerate() {
+        (z[2 * r], z[2 * r + 1]) = phasor_power(&pow, h);
+    }
+    z
 }
 
 /// Steps buffered between two folds of the Fourier sums on the CPU.
@@ -462,12 +470,13 @@ fn fourier_flush<V: Vector, const G: usize>(
     x: &[[V; G]; FOURIER_BATCH],
     cs: &[[V::T; 2]; FOURIER_BATCH],
     n: usize,
+    orders: &SpectrumOrders,
 ) {
     let mut z = [[V::T::ZERO; FOURIER_SUMS]; FOURIER_BATCH];
     for s in 0..n {
-        z[s] = order_phasors(cs[s][0], cs[s][1]);
+        z[s] = order_phasors(cs[s][0], cs[s][1], orders);
     }
-    for i in 0..FOURIER_SUMS {
+    for i in 0..orders.sums() {
         let mut acc = cyc_f[i];
         for s in 0..n {
             let zi = V::splat(z[s][i]);
@@ -478,6 +487,7 @@ fn fourier_flush<V: Vector, const G: usize>(
         cyc_f[i] = acc;
     }
 }
+// --- end nvh ---
 
 /// End of a mesh cycle inside the record window (shader `end_cycle`): fold the cycle sums into
 /// the totals and take a Poincaré sample.
@@ -487,15 +497,19 @@ pub fn end_cycle<T: Real>(
     q: T,
     cyc_sum: T,
     cyc_sumsq: T,
-    cyc_fourier: &[T; FOURIER_SUMS],
+    (cyc_fourier, orders): (&[T], &SpectrumOrders),
 ) {
     kahan_add(&mut s.sum, &mut s.sum_c, cyc_sum);
     kahan_add(&mut s.sumsq, &mut s.sumsq_c, cyc_sumsq);
     let pc = s.poincare as usize;
-    // Cycle n = pc − 1 of the window: the half order's phasor carries (−1)^n.
+    // Cycle n = pc − 1 of the window: the half orders' phasors carry (−1)^n.
     let sign = if pc % 2 == 0 { -T::ONE } else { T::ONE };
-    for (i, &c) in cyc_fourier.iter().enumerate() {
-        let x = if i < 2 { sign * c } else { c };
+    for (i, &c) in cyc_fourier.iter().enumerate().take(orders.sums()) {
+        let x = if orders.halves()[i / 2] % 2 == 1 {
+            sign * c
+        } else {
+            c
+        };
         kahan_add(&mut s.fourier[i], &mut s.fourier_c[i], x);
     }
     for p in 1..=MAX_PERIOD {
@@ -554,8 +568,10 @@ fn end_cycles<V: Vector, const G: usize>(
     cyc_sum: &mut [V; G],
     cyc_sumsq: &mut [V; G],
     cyc_f: &mut [[V; G]; FOURIER_SUMS],
+    orders: &SpectrumOrders,
 ) {
     let zero = V::splat(V::T::ZERO);
+    let n = orders.sums();
     for (l, s) in lanes.iter_mut().enumerate() {
         let (g, i) = (l / V::LANES, l % V::LANES);
         let cf: [V::T; FOURIER_SUMS] = std::array::from_fn(|k| cyc_f[k][g].lane(i));
@@ -564,12 +580,14 @@ fn end_cycles<V: Vector, const G: usize>(
             q[g].lane(i),
             cyc_sum[g].lane(i),
             cyc_sumsq[g].lane(i),
-            &cf,
+            (&cf[..n], orders),
         );
     }
     *cyc_sum = [zero; G];
     *cyc_sumsq = [zero; G];
-    *cyc_f = [[zero; G]; FOURIER_SUMS];
+    for c in cyc_f.iter_mut().take(n) {
+        *c = [zero; G];
+    }
 }
 
 /// Initial state of a lane (before any step).
@@ -636,7 +654,8 @@ pub const MAX_ADVANCE_STEPS: u32 = 1 << 24;
 
 /// Advances a block of G × `V::LANES` lanes (same table, `table` = that pair's kernel table of
 /// 2M + 1 nodes) from global step `k_begin` to `k_end` (at most [`MAX_ADVANCE_STEPS`] steps),
-/// accumulating the record-window metrics on the fly — the spectrum sums only with `SPEC`. No
+/// accumulating the record-window metrics on the fly — the spectrum sums (at `orders`) only
+/// with `SPEC`. No
 /// allocation. The structure of the shader's `integrate`. With D > 1 the lanes carry a lumped
 /// system: `sys` holds their extra coordinates and `sp` their parameters (unused, and `sys` may
 /// be empty, for D = 1).
@@ -646,7 +665,7 @@ pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const 
     lanes: &mut [LaneState<V::T>],
     params: &[LaneParams<V::T>],
     (sys, sp): (&mut [SystemState<V::T>], &BlockSystem<V, G>),
-    table: &[V::T],
+    (table, orders): (&[V::T], &SpectrumOrders),
     steps_per_mesh: u32,
     record_begin: u32,
     k_begin: u32,
@@ -737,8 +756,11 @@ pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const 
     let mut n_back = [zero; G];
     let mut n_imp = [zero; G];
     let (c_sep, c_back) = (code::<V>(contact::SEPARATED), code::<V>(contact::BACK));
-    let mut cyc_f: [[V; G]; FOURIER_SUMS] =
-        std::array::from_fn(|i| gather(lanes, |s| s.cyc_fourier[i]));
+    let n_sums = if SPEC { orders.sums() } else { 0 };
+    let mut cyc_f: [[V; G]; FOURIER_SUMS] = [[zero; G]; FOURIER_SUMS];
+    for (i, c) in cyc_f.iter_mut().enumerate().take(n_sums) {
+        *c = gather(lanes, |s| s.cyc_fourier[i]);
+    }
     let mut fb_x = [[zero; G]; FOURIER_BATCH];
     let mut fb_cs = [[V::T::ZERO; 2]; FOURIER_BATCH];
     let mut nb = 0;
@@ -780,7 +802,7 @@ pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const 
                 fb_cs[nb] = [nodes[2][NODE_TRIG], nodes[1][NODE_TRIG]];
                 nb += 1;
                 if nb == FOURIER_BATCH {
-                    fourier_flush(&mut cyc_f, &fb_x, &fb_cs, nb);
+                    fourier_flush(&mut cyc_f, &fb_x, &fb_cs, nb, orders);
                     nb = 0;
                 }
             }
@@ -801,19 +823,22 @@ pub fn advance<V: Vector, const S: usize, const D: usize, const G: usize, const 
         }
         k += seg;
         if SPEC {
-            fourier_flush(&mut cyc_f, &fb_x, &fb_cs, nb);
+            fourier_flush(&mut cyc_f, &fb_x, &fb_cs, nb, orders);
             nb = 0;
         }
         if ph == m {
             ph = 0;
-            end_cycles(lanes, &q, &mut cyc_sum, &mut cyc_sumsq, &mut cyc_f);
+            let spec = if SPEC { orders } else { &SpectrumOrders::NONE };
+            end_cycles(lanes, &q, &mut cyc_sum, &mut cyc_sumsq, &mut cyc_f, spec);
             flag_diverged(lanes, params, &q, &v);
         }
     }
     for (l, s) in lanes.iter_mut().enumerate() {
         let (g, i) = (l / V::LANES, l % V::LANES);
         (s.cyc_sum, s.cyc_sumsq) = (cyc_sum[g].lane(i), cyc_sumsq[g].lane(i));
-        s.cyc_fourier = std::array::from_fn(|k| cyc_f[k][g].lane(i));
+        for (k, c) in cyc_f.iter().enumerate().take(n_sums) {
+            s.cyc_fourier[k] = c[g].lane(i);
+        }
         (s.min_um, s.max_um, s.max_force) = (mn[g].lane(i), mx[g].lane(i), mf[g].lane(i));
         s.n_separated += n_sep[g].lane(i).to_f64() as u32;
         s.n_back += n_back[g].lane(i).to_f64() as u32;

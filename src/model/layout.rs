@@ -20,10 +20,14 @@ pub const MAX_PERIOD: usize = 16;
 pub const POINCARE_RING: usize = 64;
 const _: () = assert!(POINCARE_RING > MAX_PERIOD);
 
-/// Mesh orders of the running Fourier sums of x_d (the `dte_amp_order*_um` columns).
-pub const SPECTRUM_ORDERS: [f64; 5] = [0.5, 1.0, 2.0, 3.0, 4.0];
-/// Fourier sums per lane: (Σ x cos 2πkτ, Σ x sin 2πkτ) for each order of [`SPECTRUM_ORDERS`].
-pub const FOURIER_SUMS: usize = 2 * SPECTRUM_ORDERS.len();
+// --- nvh (issue 25): configurable spectrum orders ---
+pub use super::spectrum::{SpectrumOrders, MAX_SPECTRUM_ORDERS};
+/// Fourier sums a lane holds: (Σ x cos 2πkτ, Σ x sin 2πkτ) for up to [`MAX_SPECTRUM_ORDERS`]
+/// orders (the run's [`SpectrumOrders`] use the first 2 × its length). The arrays cost every
+/// lane 3 × 32 scalars (384 bytes in f32, 768 in f64) whatever the list: a GPU lane state is
+/// 776 bytes (512 with 5 orders), touched at chunk ends and once per mesh cycle per order.
+pub const FOURIER_SUMS: usize = 2 * MAX_SPECTRUM_ORDERS;
+// --- end nvh ---
 
 /// Floats per stiffness-table node: `[κ0, κ1, κ2, e0, e1, e2, cos 2πφ, t]` (two vec4 on the GPU),
 /// where the pad float `t` carries the exact half-order phasor of step ends: node 2j holds
@@ -230,7 +234,7 @@ pub struct LaneState<T> {
     pub ring: [T; POINCARE_RING],
     /// max_n |P_n − P_{n−p}| for p = 1..=16.
     pub maxdiff: [T; MAX_PERIOD],
-    /// Σ (x_d − shift)·(cos, sin)(2πkτ) over completed mesh cycles, k = SPECTRUM_ORDERS
+    /// Σ (x_d − shift)·(cos, sin)(2πkτ) over completed mesh cycles, k = the run's orders
     /// (pairs; τ in mesh cycles from the record start), Kahan-compensated with `fourier_c`.
     pub fourier: [T; FOURIER_SUMS],
     /// Kahan compensation of `fourier`.
@@ -260,15 +264,30 @@ pub struct LaneState<T> {
 /// period, a lumped system's element-force extremes — always runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MetricGroups {
-    /// The running Fourier sums behind `dte_amp_order*_um` (ten multiply-adds per lane-step).
+    /// The running Fourier sums behind `dte_amp_order*_um` (two multiply-adds per order and
+    /// lane-step).
     pub spectrum: bool,
+    /// Their mesh orders (`[output] spectrum_orders`; the spectrum group runs only when the
+    /// list is not empty).
+    pub orders: SpectrumOrders,
 }
 
 impl MetricGroups {
     /// Every group (today's columns).
-    pub const ALL: Self = Self { spectrum: true };
+    pub const ALL: Self = Self {
+        spectrum: true,
+        orders: SpectrumOrders::DEFAULT,
+    };
     /// The core group only.
-    pub const CORE: Self = Self { spectrum: false };
+    pub const CORE: Self = Self {
+        spectrum: false,
+        orders: SpectrumOrders::DEFAULT,
+    };
+
+    /// True when the lanes integrate the spectrum sums.
+    pub fn integrates_spectrum(&self) -> bool {
+        self.spectrum && !self.orders.is_empty()
+    }
 }
 
 impl Default for MetricGroups {
@@ -482,6 +501,11 @@ pub fn wgsl_prelude(uniform_table_vec4s: u32) -> String {
         "Lane status: diverged.",
     );
     s += &u("NODE_STRIDE", NODE_STRIDE as u64, "Floats per table node.");
+    s += &u(
+        "MAX_SPECTRUM_ORDERS",
+        MAX_SPECTRUM_ORDERS as u64,
+        "Most spectrum orders of a run (Fourier sums: twice this).",
+    );
     s += &u(
         "MAX_DOF",
         MAX_DOF as u64,

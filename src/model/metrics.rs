@@ -3,10 +3,9 @@
 
 use super::columns::{Cell, ColumnInfo, ColumnKind};
 use super::iso_kv::{IsoKv, SPEED_RANGE_NAMES};
-use super::layout::{
-    status, LaneParams, LaneState, MetricGroups, MAX_PERIOD, POINCARE_RING, SPECTRUM_ORDERS,
-};
+use super::layout::{status, LaneParams, LaneState, MetricGroups, MAX_PERIOD, POINCARE_RING};
 use super::schedule::Schedule;
+use super::spectrum::{metric_columns, SpectrumOrders, MAX_SPECTRUM_ORDERS};
 use serde::{Deserialize, Serialize};
 
 /// Impact regime over the record window.
@@ -76,9 +75,11 @@ pub struct Metrics {
     pub speed_ratio: f64,
     /// False when the lane diverged (its other numbers are then meaningless).
     pub converged: bool,
-    /// Single-sided amplitudes of x_d at the mesh orders 0.5, 1, 2, 3, 4 \[µm\] (running
-    /// Fourier sums over the record window).
-    pub dte_amp_order_um: [f64; 5],
+    /// Single-sided amplitudes of x_d at the mesh orders of `spectrum_orders`, in its order
+    /// (default 0.5, 1, 2, 3, 4) \[µm\] (running Fourier sums over the record window).
+    pub dte_amp_order_um: [f64; MAX_SPECTRUM_ORDERS],
+    /// The mesh orders of `dte_amp_order_um` (`[output] spectrum_orders`).
+    pub spectrum_orders: SpectrumOrders,
     /// Pinion speed \[min⁻¹\] (NaN until [`Metrics::set_operating`]).
     pub pinion_speed_rpm: f64,
     /// Pitch-line velocity at the pinion's reference circle \[m/s\].
@@ -319,31 +320,31 @@ pub const METRICS: &[MetricColumn] = &[
         "dte_amp_order0p5_um",
         "DTE amplitude at mesh order 0.5 [µm]",
         "single-sided amplitude √(a²+b²) of x_d at half the mesh frequency (running Fourier sums over the record window's steps)",
-        |m| Cell::Num(m.dte_amp_order_um[0]),
+        |m| Cell::Num(m.order_amp(1)),
     ),
     num(
         "dte_amp_order1_um",
         "DTE amplitude at mesh order 1 [µm]",
         "single-sided amplitude of x_d at the mesh frequency",
-        |m| Cell::Num(m.dte_amp_order_um[1]),
+        |m| Cell::Num(m.order_amp(2)),
     ),
     num(
         "dte_amp_order2_um",
         "DTE amplitude at mesh order 2 [µm]",
         "single-sided amplitude of x_d at twice the mesh frequency",
-        |m| Cell::Num(m.dte_amp_order_um[2]),
+        |m| Cell::Num(m.order_amp(4)),
     ),
     num(
         "dte_amp_order3_um",
         "DTE amplitude at mesh order 3 [µm]",
         "single-sided amplitude of x_d at three times the mesh frequency",
-        |m| Cell::Num(m.dte_amp_order_um[3]),
+        |m| Cell::Num(m.order_amp(6)),
     ),
     num(
         "dte_amp_order4_um",
         "DTE amplitude at mesh order 4 [µm]",
         "single-sided amplitude of x_d at four times the mesh frequency",
-        |m| Cell::Num(m.dte_amp_order_um[4]),
+        |m| Cell::Num(m.order_amp(8)),
     ),
     MetricColumn {
         response: false,
@@ -465,7 +466,10 @@ fn sys_cell(m: &Metrics, f: impl Fn(&SystemMetrics) -> Option<f64>) -> Cell {
 
 /// The metric column named `name`.
 pub fn metric(name: &str) -> Option<&'static MetricColumn> {
-    METRICS.iter().find(|c| c.info.name == name)
+    METRICS
+        .iter()
+        .chain(super::spectrum::EXTRA_ORDER_COLUMNS.iter())
+        .find(|c| c.info.name == name)
 }
 
 /// True for a response metric (empty when the lane diverged).
@@ -496,7 +500,7 @@ impl Metrics {
     /// response metrics are null, never numbers.
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::Value::Object(
-            METRICS
+            metric_columns(&self.spectrum_orders)
                 .iter()
                 .map(|c| (c.info.name.to_string(), c.cell(self).json()))
                 .collect(),
@@ -552,6 +556,7 @@ pub fn finalize(
         dte_amp_order_um: std::array::from_fn(|i| {
             2.0 / n * s.fourier[2 * i].hypot(s.fourier[2 * i + 1])
         }),
+        spectrum_orders: SpectrumOrders::DEFAULT,
         pinion_speed_rpm: f64::NAN,
         pitch_line_velocity_m_s: f64::NAN,
         max_tooth_force_n: f64::NAN,
@@ -559,8 +564,6 @@ pub fn finalize(
         system: None,
     }
 }
-
-const _: () = assert!(SPECTRUM_ORDERS.len() == 5);
 
 /// True for the metrics the spectrum group ([`MetricGroups::spectrum`]) computes.
 pub fn needs_spectrum(name: &str) -> bool {
@@ -570,10 +573,20 @@ pub fn needs_spectrum(name: &str) -> bool {
 impl Metrics {
     /// Blanks the metrics of the groups not integrated (NaN: an empty CSV cell, JSON null), so
     /// that no column shows a value the lanes did not compute.
+    /// The amplitudes are those of the groups' orders (`[output] spectrum_orders`).
     pub fn keep_groups(&mut self, groups: MetricGroups) {
+        self.spectrum_orders = groups.orders;
         if !groups.spectrum {
-            self.dte_amp_order_um = [f64::NAN; SPECTRUM_ORDERS.len()];
+            self.dte_amp_order_um = [f64::NAN; MAX_SPECTRUM_ORDERS];
         }
+    }
+
+    /// The amplitude at half-order index `h` (order h/2) \[µm\]; NaN when the run's orders
+    /// do not include it.
+    pub fn order_amp(&self, h: u8) -> f64 {
+        self.spectrum_orders
+            .position(h)
+            .map_or(f64::NAN, |i| self.dte_amp_order_um[i])
     }
 }
 

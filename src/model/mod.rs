@@ -16,6 +16,7 @@ pub mod modes;
 mod operating;
 mod pair_model;
 mod schedule;
+pub mod spectrum;
 pub mod system;
 
 pub use metrics::*;

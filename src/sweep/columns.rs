@@ -14,7 +14,7 @@ use super::plan::{Direction, Plan};
 use super::spec::{AxisValue, Continuation};
 use crate::model::columns::{Cell, ColumnInfo, ColumnKind};
 use crate::model::layout::{LaneParams, LaneState, SystemState};
-use crate::model::{finalize, metric, Metrics, METRICS};
+use crate::model::{finalize, metric, Metrics};
 
 /// `point_id`: the point's mixed-radix grid index.
 pub const POINT_ID: ColumnInfo = ColumnInfo {
@@ -180,7 +180,11 @@ pub fn header(plan: &Plan) -> Vec<String> {
     if has_stiffness_ripple(plan) {
         c.push(STIFFNESS_RIPPLE.name.into());
     }
-    c.extend(METRICS.iter().map(|m| m.info.name.to_string()));
+    c.extend(
+        crate::model::spectrum::metric_columns(&plan.file.metrics.orders)
+            .iter()
+            .map(|m| m.info.name.to_string()),
+    );
     if plan.static_te {
         c.push(STATIC_TE_PP.name.into());
         c.push(STATIC_TE_MEAN.name.into());
@@ -334,7 +338,11 @@ impl ResultRow {
         if let Some(r) = self.stiffness_ripple {
             c.push(Cell::Num(r));
         }
-        c.extend(METRICS.iter().map(|col| col.cell(&self.metrics)));
+        c.extend(
+            crate::model::spectrum::metric_columns(&self.metrics.spectrum_orders)
+                .iter()
+                .map(|col| col.cell(&self.metrics)),
+        );
         if let Some([pp, mean]) = self.static_te {
             c.push(Cell::Num(pp));
             c.push(Cell::Num(mean));
@@ -385,6 +393,7 @@ pub fn label(name: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::METRICS;
 
     #[test]
     fn every_column_name_is_declared_once() {

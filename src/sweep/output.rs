@@ -472,7 +472,8 @@ pub fn check_outputs_planned(plan: &Plan) -> Result<()> {
             &samples,
         )?)
     };
-    crate::export::maps::views::check_views_on(&t, p.as_ref(), &f.curves, &f.bifurcations, &res)
+    crate::export::maps::views::check_views_on(&t, p.as_ref(), &f.curves, &f.bifurcations, &res)?;
+    crate::export::maps::campbell::check_nvh_on(&t, &f.nvh, &res) // nvh (issue 25)
 }
 
 /// Draws the file's maps from results.csv into `maps_dir` (PNG, SVG and the matrix as CSV).
@@ -556,6 +557,16 @@ pub fn draw_views(plan: &Plan, dir: &Path) -> Result<Vec<PathBuf>> {
             dir,
             &plan.file.bifurcations,
             &out,
+        )?);
+    }
+    // nvh (issue 25): Campbell diagrams and order maps.
+    if !plan.file.nvh.is_empty() {
+        let res = plan_resonance(plan).0;
+        paths.extend(crate::export::maps::campbell::draw_nvh(
+            &dir.join("results.csv"),
+            &plan.file.nvh,
+            &out,
+            &res,
         )?);
     }
     Ok(paths)

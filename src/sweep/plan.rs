@@ -213,6 +213,7 @@ impl Plan {
         check_lane_values(&axes, &combos[0].base)?;
         // 4. The schedule.
         let (schedule, warnings) = resolve_schedule(&file, &axes, structural, &combos)?;
+        check_spectrum_orders(&file.metrics.orders, schedule.steps_per_mesh)?;
         // 5. Node tables, one per distinct pair.
         let tables = node_tables(&mut combos, &stiffness_ids, schedule.steps_per_mesh)?;
         let combos_have_modification = combos.iter().any(|c| c.pair.modification.is_some());
@@ -748,6 +749,24 @@ fn node_tables(
     Ok(tables)
 }
 
+/// nvh (issue 25): every spectrum order below the step grid's Nyquist order M/2.
+fn check_spectrum_orders(
+    orders: &crate::model::layout::SpectrumOrders,
+    steps_per_mesh: u32,
+) -> Result<()> {
+    match orders.orders().find(|&k| 2.0 * k >= steps_per_mesh as f64) {
+        Some(k) => Err(Error::input(
+            "output.spectrum_orders",
+            k,
+            format!(
+                "must be below half the RK4 steps per mesh cycle (M = {steps_per_mesh}: orders < {})",
+                steps_per_mesh as f64 / 2.0
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// SHA-256 of everything that determines the results: version, resolved documents, axes,
 /// schedule, continuation, chunking, node tables.
 fn plan_hash(plan: &Plan, docs: &[String]) -> String {
@@ -772,6 +791,11 @@ fn plan_hash(plan: &Plan, docs: &[String]) -> String {
         for x in &t.data {
             h.update(x.to_le_bytes());
         }
+    }
+    // nvh (issue 25): the orders decide the columns (the default list keeps today's hashes).
+    let orders = plan.file.metrics.orders;
+    if orders != crate::model::layout::SpectrumOrders::DEFAULT {
+        h.update(format!("spectrum_orders {:?}", orders.halves()).as_bytes());
     }
     super::spec::hex(&h.finalize())
 }

@@ -163,6 +163,8 @@ pub struct SweepFile {
     pub curves: Vec<crate::export::maps::CurveSpec>,
     /// The bifurcation diagrams to draw (`[[output.bifurcation]]`).
     pub bifurcations: Vec<crate::export::maps::BifurcationSpec>,
+    /// The Campbell diagrams and order maps to draw (nvh, issue 25).
+    pub nvh: crate::export::maps::campbell::NvhSpecs,
     /// The accumulator groups the lanes integrate (`[output] metrics`: default all).
     pub metrics: crate::model::layout::MetricGroups,
     /// SHA-256 of the file's bytes (hex).
@@ -428,12 +430,21 @@ impl SweepFile {
             )
         })?;
         let mut output = table.remove("output");
-        let metrics = match output.as_mut().and_then(|o| o.as_table_mut()) {
-            Some(t) => t.remove("metrics").map_or(Ok(Default::default()), |v| {
-                metric_groups("output.metrics", &v)
-            })?,
-            None => Default::default(),
-        };
+        let mut metrics: crate::model::layout::MetricGroups =
+            match output.as_mut().and_then(|o| o.as_table_mut()) {
+                Some(t) => t.remove("metrics").map_or(Ok(Default::default()), |v| {
+                    metric_groups("output.metrics", &v)
+                })?,
+                None => Default::default(),
+            };
+        // nvh (issue 25): `[output] spectrum_orders`.
+        if let Some(v) = output
+            .as_mut()
+            .and_then(|o| o.as_table_mut())
+            .and_then(|t| t.remove("spectrum_orders"))
+        {
+            metrics.orders = spectrum_orders("output.spectrum_orders", &v)?;
+        }
         let mut sweep = match sweep {
             toml::Value::Table(t) => t,
             other => return Err(Error::input("sweep", other, "must be a table")),
@@ -570,11 +581,14 @@ impl SweepFile {
                 ))
             }
         };
+        // nvh (issue 25): [[output.campbell]], [[output.order_map]].
+        let nvh = crate::export::maps::campbell::parse_nvh(output.as_mut())?;
         let (curves, bifurcations) = crate::export::maps::views_spec::parse_views(output.as_ref())?;
         let maps = crate::export::maps::parse_output(output)?;
         Ok(Self {
             curves,
             bifurcations,
+            nvh,
             path: path.into(),
             case_doc: doc,
             axes,
@@ -589,6 +603,36 @@ impl SweepFile {
             report,
         })
     }
+}
+
+/// The mesh orders of an `[output] spectrum_orders` value (`field` names it in errors): a list
+/// of up to 16 positive multiples of 0.5 (nvh, issue 25).
+pub fn spectrum_orders(
+    field: &str,
+    v: &toml::Value,
+) -> Result<crate::model::layout::SpectrumOrders> {
+    let toml::Value::Array(items) = v else {
+        return Err(Error::input(
+            field,
+            v,
+            "must be a list of mesh orders (positive multiples of 0.5), e.g. [0.5, 1, 2, 3, 4]",
+        ));
+    };
+    let mut orders = Vec::with_capacity(items.len());
+    for (i, x) in items.iter().enumerate() {
+        match x {
+            toml::Value::Integer(n) => orders.push(*n as f64),
+            toml::Value::Float(f) => orders.push(*f),
+            other => {
+                return Err(Error::input(
+                    format!("{field}[{i}]"),
+                    other,
+                    "must be a number (a mesh order)",
+                ))
+            }
+        }
+    }
+    crate::model::layout::SpectrumOrders::new(field, &orders)
 }
 
 /// The accumulator groups of an `[output] metrics` value (`field` names it in errors): `"all"`
@@ -609,7 +653,7 @@ pub fn metric_groups(field: &str, v: &toml::Value) -> Result<crate::model::layou
                         "must be a metric name (string)",
                     ));
                 };
-                let Some(m) = crate::model::METRICS.iter().find(|m| m.info.name == name) else {
+                let Some(m) = crate::model::metric(name) else {
                     return Err(Error::input(
                         format!("{field}[{i}]"),
                         name,

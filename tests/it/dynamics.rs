@@ -216,7 +216,7 @@ fn period_two_is_detected_from_the_poincare_section() {
     gearsweep::integrators::kernel::begin_window(&mut s, 1.0, 1.0, 0);
     for n in 1..40 {
         let q = if n % 2 == 0 { 1.0 } else { 1.5 };
-        gearsweep::integrators::kernel::end_cycle(&mut s, q, 0.0, 0.0, &[0.0; 10]);
+        gearsweep::integrators::kernel::end_cycle(&mut s, q, 0.0, 0.0, (&[], &Default::default()));
     }
     s.max_um = 1.5;
     s.min_um = 1.0;
@@ -230,7 +230,7 @@ fn period_two_is_detected_from_the_poincare_section() {
             [1.0, 1.2, 0.7][n % 3],
             0.0,
             0.0,
-            &[0.0; 10],
+            (&[], &Default::default()),
         );
     }
     (s.max_um, s.min_um) = (1.2, 0.7);
@@ -244,7 +244,7 @@ fn period_two_is_detected_from_the_poincare_section() {
             (n as f64 * 1.234567).sin(),
             0.0,
             0.0,
-            &[0.0; 10],
+            (&[], &Default::default()),
         );
     }
     (s.max_um, s.min_um) = (1.0, -1.0);

@@ -15,6 +15,7 @@ mod hardening3;
 mod helical;
 mod maps;
 mod microgeometry;
+mod nvh;
 mod parquet;
 mod report;
 mod run_dir;

@@ -212,7 +212,7 @@ impl Ranged for MapAxis {
 
 impl ValueFormatter<f64> for MapAxis {
     fn format(v: &f64) -> String {
-        fmt_tick(*v)
+        fmt_label(*v) // nvh (issue 25): ≤ 3 significant digits
     }
 }
 
@@ -259,9 +259,194 @@ pub(super) fn fmt_tick(v: f64) -> String {
     }
 }
 
+// --- nvh (issue 25): figures at a glance ---
+
+/// Tick text with at most 3 significant digits (`0.162`, `1500`, `2.5e-6`).
+pub(crate) fn fmt_tick3(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        let s = format!("{v:.2e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = if m.contains('.') {
+            m.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            m
+        };
+        return format!("{m}e{e}");
+    }
+    let d = a.log10().floor() as i32;
+    let scale = 10f64.powi(d - 2);
+    let r = (v / scale).round() * scale;
+    let prec = (2 - d).max(0) as usize;
+    let s = format!("{r:.prec$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// Round tick values (multiples of 1, 2 or 5 × 10^e) inside [lo, hi], at most `max` of them
+/// (at least two where the range allows).
+pub(crate) fn round_ticks(lo: f64, hi: f64, max: usize) -> Vec<f64> {
+    if !(hi > lo) || !lo.is_finite() || !hi.is_finite() {
+        return vec![];
+    }
+    let raw = (hi - lo) / max.max(1) as f64;
+    let e = 10f64.powf(raw.log10().floor());
+    let m = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .find(|m| (hi - lo) / (m * e) <= max as f64)
+        .unwrap_or(10.0);
+    let step = m * e;
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    // i·m·10^p formed so that it rounds once (0.6, not 0.6000000000000001).
+    let at = |i: i64| {
+        let n = i as f64 * m;
+        if e < 1.0 {
+            n / (1.0 / e).round()
+        } else {
+            n * e
+        }
+    };
+    (first..=last).map(at).collect()
+}
+/// True when `v` is written with at most 3 significant digits (`0.5`, `20`, `1.25`).
+fn is_round(v: f64) -> bool {
+    v != 0.0 && (fmt_tick3(v).parse::<f64>().unwrap_or(f64::NAN) - v).abs() <= 1e-9 * v.abs()
+}
+
+/// A tick label's text box along its axis \[pixels from the axis start\].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickBox {
+    /// The tick's value.
+    pub value: f64,
+    /// Its label.
+    pub text: String,
+    /// The box's extent along the axis: `lo..hi` pixels.
+    pub lo: i32,
+    /// See `lo`.
+    pub hi: i32,
+}
+
+/// Font size of the map's tick labels \[px\] (render.rs).
+pub(super) const TICK_FONT_PX: f64 = 15.0;
+/// Least gap between two tick labels \[px\].
+const TICK_GAP: i32 = 6;
+
+/// The measured (bundled font) width and height of `text` at [`TICK_FONT_PX`].
+fn text_size(text: &str) -> (i32, i32) {
+    crate::export::figure::register_fonts();
+    let font = plotters::style::FontDesc::new(
+        plotters::style::FontFamily::Name(crate::export::figure::FONT_FAMILY),
+        TICK_FONT_PX,
+        plotters::style::FontStyle::Normal,
+    );
+    match font.box_size(text) {
+        Ok((w, h)) => (w as i32, h as i32),
+        // No font: a generous estimate.
+        Err(_) => (
+            (0.62 * TICK_FONT_PX * text.chars().count() as f64) as i32,
+            18,
+        ),
+    }
+}
+
+impl MapAxis {
+    /// The ticks this axis labels before fitting: the value ticks, else round ones.
+    fn candidate_ticks(&self) -> Vec<f64> {
+        if let Some(t) = &self.value_ticks {
+            return t.clone();
+        }
+        if matches!(self.kind, AxisKind::Log) {
+            let t = log_ticks(self.lo, self.hi, 10);
+            if t.len() >= 2 {
+                return t;
+            }
+        }
+        round_ticks(self.lo, self.hi, 10)
+    }
+
+    /// The label boxes of `ticks` on an axis `pixels` long (`horizontal`: the x axis, boxes
+    /// as wide as the text; else as tall), centred on the ticks.
+    pub(crate) fn label_boxes(&self, ticks: &[f64], pixels: i32, horizontal: bool) -> Vec<TickBox> {
+        ticks
+            .iter()
+            .map(|&v| {
+                let text = fmt_label(v);
+                let (w, h) = text_size(&text);
+                let along = if horizontal { w } else { h };
+                let at = (self.fraction(v) * pixels as f64).round() as i32;
+                TickBox {
+                    value: v,
+                    lo: at - along / 2,
+                    hi: at - along / 2 + along,
+                    text,
+                }
+            })
+            .collect()
+    }
+
+    /// This axis with its ticks fitted to `pixels`: on a log axis of swept values that are not
+    /// round, round 1-2-5 ticks instead; then labels thinned (every second, third, …) until no
+    /// two text boxes come closer than [`TICK_GAP`].
+    pub(crate) fn fitted(mut self, pixels: i32, horizontal: bool) -> Self {
+        if matches!(self.kind, AxisKind::Log)
+            && self
+                .value_ticks
+                .as_ref()
+                .is_some_and(|t| !t.iter().all(|&v| is_round(v)))
+        {
+            let t = log_ticks(self.lo, self.hi, 10);
+            if t.len() >= 2 {
+                self.value_ticks = Some(t);
+            }
+        }
+        let all: Vec<f64> = self
+            .candidate_ticks()
+            .into_iter()
+            .filter(|&v| (0.0..=1.0).contains(&self.fraction(v)))
+            .collect();
+        for step in 1..=all.len().max(1) {
+            let t: Vec<f64> = all.iter().step_by(step).copied().collect();
+            let b = self.label_boxes(&t, pixels, horizontal);
+            if b.windows(2).all(|w| w[1].lo - w[0].hi >= TICK_GAP) {
+                self.value_ticks = Some(t);
+                return self;
+            }
+        }
+        self
+    }
+}
+
+/// A map tick's label: at most 3 significant digits.
+pub(crate) fn fmt_label(v: f64) -> String {
+    fmt_tick3(v)
+}
+// --- end nvh ---
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn three_digit_ticks_and_round_values() {
+        assert_eq!(fmt_tick3(0.161877), "0.162");
+        assert_eq!(fmt_tick3(0.424183), "0.424");
+        assert_eq!(fmt_tick3(3.0961), "3.1");
+        assert_eq!(fmt_tick3(1500.0), "1500");
+        assert_eq!(fmt_tick3(12345.0), "12300");
+        assert_eq!(fmt_tick3(2.5e-6), "2.5e-6");
+        assert_eq!(
+            round_ticks(0.0, 10.0, 5),
+            vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]
+        );
+        assert_eq!(round_ticks(0.3, 1.5, 8), vec![0.4, 0.6, 0.8, 1.0, 1.2, 1.4]);
+    }
 
     #[test]
     fn log_axis_detection_and_edges() {

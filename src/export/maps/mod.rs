@@ -58,10 +58,12 @@
 //! to be, and its `[[output.map]]` TOML form.
 
 mod axis;
+pub mod campbell; // nvh (issue 25)
 mod categories;
 pub mod grid;
 pub mod interactive;
 pub mod labels;
+pub mod order_map; // nvh (issue 25)
 mod render;
 mod resonance;
 pub mod spec;
@@ -444,6 +446,18 @@ fn subtitle(spec: &MapSpec, grid: &Grid, cells: &[Cell], color: (f64, f64), hyst
     sub.extend(spec.filters.iter().map(|(c, v)| format!("{c} = {v}")));
     if hyst {
         sub.push("continuation up and down".into());
+    }
+    // nvh (issue 25): a free scale over less than 2 % of its values says so.
+    if let (true, Some((lo, hi))) = (spec.color_range.is_free(), value_range(cells)) {
+        let rel = (hi - lo) / hi.abs().max(lo.abs());
+        if hi > lo && rel < 0.02 {
+            sub.push(format!(
+                "range {}–{}, {:.1} %",
+                axis::fmt_tick3(lo),
+                axis::fmt_tick3(hi),
+                100.0 * rel
+            ));
+        }
     }
     if !spec.color_range.is_free() {
         let beyond = cells

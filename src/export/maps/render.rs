@@ -23,6 +23,19 @@ const X_AREA: u32 = 60;
 
 type MapChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<MapAxis, MapAxis>>;
 
+/// The map's axes with their ticks fitted to a plot area of `(w, h)` pixels (nvh, issue 25).
+pub(super) fn fitted_axes(m: &MapData, (w, h): (u32, u32), right: u32) -> (MapAxis, MapAxis) {
+    let xp = w as i32 - 10 - right as i32 - 80;
+    let yp = h as i32 - (TOP + BOTTOM + X_AREA) as i32;
+    (m.x.coord().fitted(xp, true), m.y.coord().fitted(yp, false))
+}
+
+/// The plot area of a map of [`SIZE`] (below the header, left of the side panel).
+#[cfg(test)]
+pub(super) fn plot_size() -> (u32, u32) {
+    (SIZE.0 - SIDE_W, SIZE.1 - HEAD_H)
+}
+
 /// Draws the whole map on `root`.
 pub(super) fn render<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapData) -> DrawResult
 where
@@ -38,6 +51,8 @@ where
     } else {
         20
     };
+    // nvh (issue 25): ticks fitted to the plot's pixels (no two labels overlap).
+    let (xa, ya) = fitted_axes(m, plot.dim_in_pixel(), margin_right);
     let build = |top: u32, right: u32| {
         ChartBuilder::on(&plot)
             .margin_top(top)
@@ -46,7 +61,7 @@ where
             .margin_right(right)
             .x_label_area_size(X_AREA)
             .y_label_area_size(80)
-            .build_cartesian_2d(m.x.coord(), m.y.coord())
+            .build_cartesian_2d(xa.clone(), ya.clone())
     };
     let (top, right) = if m.modes_legend.is_some() {
         // With modes: labels moved apart, and the margins they then need (the top margin does
@@ -432,4 +447,87 @@ where
         (FONT_FAMILY, 15).into_font().color(&BLACK),
     ))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    //! nvh (issue 25): the tick labels of the shipped maps.
+    use super::super::axis::Axis;
+    use super::*;
+
+    /// Every `[[output.map]]` of the shipped sweeps: the fitted ticks' label boxes do not
+    /// overlap, and each label has at most 3 significant digits.
+    #[test]
+    fn shipped_map_tick_labels_never_overlap() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+        let mut checked = 0;
+        let mut files: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
+        files.sort();
+        for f in files {
+            let Ok(sf) = crate::sweep::spec::SweepFile::load(&f, &[]) else {
+                continue;
+            };
+            for spec in &sf.maps {
+                for (name, horizontal) in [(&spec.x, true), (&spec.y, false)] {
+                    let Some(a) = sf
+                        .axes
+                        .iter()
+                        .find(|a| a.columns.iter().any(|c| c.name == name.as_str()))
+                    else {
+                        continue;
+                    };
+                    let mut v: Vec<f64> = a
+                        .values
+                        .iter()
+                        .filter_map(|x| match x {
+                            crate::sweep::spec::AxisValue::Num(n) => Some(*n),
+                            _ => None,
+                        })
+                        .collect();
+                    v.sort_by(f64::total_cmp);
+                    v.dedup();
+                    if v.len() < 2 {
+                        continue;
+                    }
+                    let (w, h) = plot_size();
+                    let px = if horizontal {
+                        w as i32 - 10 - 60 - 80
+                    } else {
+                        h as i32 - (TOP + BOTTOM + X_AREA) as i32 - 60
+                    };
+                    let ax = Axis::new(name, v).coord().fitted(px, horizontal);
+                    let ticks = ax.value_ticks.clone().expect("fitted ticks");
+                    assert!(ticks.len() >= 2, "{}: {name}: {ticks:?}", f.display());
+                    let boxes = ax.label_boxes(&ticks, px, horizontal);
+                    for b in &boxes {
+                        let m = b.text.split('e').next().unwrap();
+                        let d: String = m.chars().filter(|c| c.is_ascii_digit()).collect();
+                        let d = d.trim_start_matches('0');
+                        let d = if m.contains('.') {
+                            d
+                        } else {
+                            d.trim_end_matches('0')
+                        };
+                        assert!(d.len() <= 3, "{}: {name}: label {}", f.display(), b.text);
+                    }
+                    for p in boxes.windows(2) {
+                        assert!(
+                            p[0].hi < p[1].lo,
+                            "{}: {name}: `{}` and `{}` overlap ({:?})",
+                            f.display(),
+                            p[0].text,
+                            p[1].text,
+                            boxes
+                        );
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked >= 10, "only {checked} map axes checked");
+    }
 }

@@ -167,7 +167,7 @@ impl ResultsTable {
     }
 
     /// The name of column `col`.
-    pub(super) fn name(&self, col: usize) -> &str {
+    pub(crate) fn name(&self, col: usize) -> &str {
         &self.names[col]
     }
 
@@ -214,7 +214,7 @@ impl ResultsTable {
     }
 
     /// Distinct values of `col` over `rows`, as text, sorted (numerically for numbers).
-    pub(super) fn distinct(&self, col: usize, rows: impl Iterator<Item = usize>) -> Vec<String> {
+    pub(crate) fn distinct(&self, col: usize, rows: impl Iterator<Item = usize>) -> Vec<String> {
         match &self.cols[col] {
             ColumnData::Num(v) => distinct_values(rows.map(|r| v[r]))
                 .into_iter()

@@ -75,7 +75,7 @@ pub struct ViewData {
     pub notes: Vec<String>,
 }
 
-fn select(
+pub(crate) fn select(
     t: &ResultsTable,
     x: usize,
     metric: usize,

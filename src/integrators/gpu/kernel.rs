@@ -4,10 +4,11 @@
 use super::context::GpuContext;
 use crate::error::{Error, Result};
 use crate::model::layout::{
-    ChunkUniform, SystemParams, SystemState, LANE_PARAMS_F32_BYTES, LANE_STATE_F32_BYTES, MAX_DOF,
+    ChunkUniform, SpectrumOrders, SystemParams, SystemState, LANE_PARAMS_F32_BYTES,
+    LANE_STATE_F32_BYTES, MAX_DOF,
 };
 use std::num::NonZeroU64;
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
 /// Size of the WGSL `SystemParams` struct \[bytes\] (binding 5's element).
 pub const SYSTEM_PARAMS_F32_BYTES: usize = std::mem::size_of::<SystemParams<f32>>();
@@ -35,6 +36,9 @@ pub use crate::model::layout::UNIFORM_TABLE_VEC4S;
 /// `TABLES_IN_UNIFORM` = false, true.
 type PipelineSet<P> = [[P; 2]; 3];
 
+/// A pipeline's specialisation: `(SLOTS, DOF, TABLES_IN_UNIFORM, SPECTRUM)` and the orders.
+type PipelineKey = ((u32, u32, bool, bool), SpectrumOrders);
+
 /// The pipelines (one per tooth-pair slot count, coordinate count and table memory) and their
 /// bind-group layout.
 pub struct Rk4Kernel {
@@ -50,6 +54,9 @@ pub struct Rk4Kernel {
     /// pipeline takes about 0.9 s on lavapipe (measured on 2 busy cores), so all 24 up front
     /// would add an estimated 10–20 s to every engine start, for runs that mostly never use them.
     sys_pipelines: [PipelineSet<OnceLock<wgpu::ComputePipeline>>; MAX_DOF - 1],
+    /// Pipelines for spectrum orders other than the default list (nvh, issue 25), compiled on
+    /// first use, by `(SLOTS, DOF, TABLES_IN_UNIFORM, orders)`.
+    custom_pipelines: Mutex<Vec<(PipelineKey, wgpu::ComputePipeline)>>,
     /// The shader module and pipeline layout the lazy pipelines are compiled from.
     module: wgpu::ShaderModule,
     pipeline_layout: wgpu::PipelineLayout,
@@ -193,7 +200,7 @@ impl Rk4Kernel {
                     &pipeline_layout,
                     &module,
                     workgroup_size,
-                    (s, 1, u, true),
+                    ((s, 1, u, true), SpectrumOrders::DEFAULT),
                 )
             })
         });
@@ -205,6 +212,7 @@ impl Rk4Kernel {
             pipelines,
             core_pipelines: Default::default(),
             sys_pipelines: Default::default(),
+            custom_pipelines: Default::default(),
             module,
             pipeline_layout,
             device: device.clone(),
@@ -216,21 +224,26 @@ impl Rk4Kernel {
 
     /// The pipeline for lanes with `slots` tooth-pair slots (1..=3) and `dof` coordinates
     /// (1..=MAX_DOF), reading the tables from the uniform copy when `uniform_tables`, with the
-    /// spectrum sums when `spectrum` (lumped-system pipelines always have them). All but the
-    /// SDOF spectrum pipelines are compiled on their first use.
+    /// spectrum sums at `orders` when `spectrum` (lumped-system pipelines always have them).
+    /// All but the SDOF spectrum pipelines of the default orders are compiled on their first
+    /// use.
     pub fn pipeline(
         &self,
         slots: u32,
         dof: u32,
         uniform_tables: bool,
-        spectrum: bool,
-    ) -> Result<&wgpu::ComputePipeline> {
+        (spectrum, orders): (bool, &SpectrumOrders),
+    ) -> Result<wgpu::ComputePipeline> {
         if !(1..=3).contains(&slots) {
             return Err(Error::input("slots", slots, "must be 1, 2 or 3"));
         }
         let (s, u) = (slots as usize - 1, uniform_tables as usize);
+        let spec = spectrum || dof > 1;
+        if spec && *orders != SpectrumOrders::DEFAULT && (1..=MAX_DOF as u32).contains(&dof) {
+            return self.custom_pipeline(((slots, dof, uniform_tables, true), *orders));
+        }
         match dof as usize {
-            1 if spectrum => Ok(&self.pipelines[s][u]),
+            1 if spectrum => Ok(self.pipelines[s][u].clone()),
             d @ 1..=MAX_DOF => {
                 let cell = if d == 1 {
                     &self.core_pipelines[s][u]
@@ -238,7 +251,7 @@ impl Rk4Kernel {
                     &self.sys_pipelines[d - 2][s][u]
                 };
                 if let Some(p) = cell.get() {
-                    return Ok(p);
+                    return Ok(p.clone());
                 }
                 let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
                 let p = compile(
@@ -246,42 +259,81 @@ impl Rk4Kernel {
                     &self.pipeline_layout,
                     &self.module,
                     self.workgroup_size,
-                    (slots, dof, uniform_tables, spectrum || d > 1),
+                    ((slots, dof, uniform_tables, spec), default_orders(spec)),
                 );
                 if let Some(e) = pollster::block_on(scope.pop()) {
                     return Err(Error::Gpu(format!(
                         "compiling rk4.wgsl for {dof} coordinates: {e}"
                     )));
                 }
-                Ok(cell.get_or_init(|| p))
+                Ok(cell.get_or_init(|| p).clone())
             }
             _ => Err(Error::input("dof", dof, format!("must be 1..={MAX_DOF}"))),
         }
     }
+
+    /// The pipeline of a run with non-default spectrum orders (nvh, issue 25).
+    fn custom_pipeline(&self, key: PipelineKey) -> Result<wgpu::ComputePipeline> {
+        let mut cache = self
+            .custom_pipelines
+            .lock()
+            .map_err(|_| Error::Gpu("pipeline cache poisoned".into()))?;
+        if let Some((_, p)) = cache.iter().find(|(k, _)| *k == key) {
+            return Ok(p.clone());
+        }
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let p = compile(
+            &self.device,
+            &self.pipeline_layout,
+            &self.module,
+            self.workgroup_size,
+            key,
+        );
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!(
+                "compiling rk4.wgsl for spectrum orders {:?}: {e}",
+                key.1.orders().collect::<Vec<_>>()
+            )));
+        }
+        cache.push((key, p.clone()));
+        Ok(p)
+    }
 }
 
-/// The pipeline of `module` for `(SLOTS, DOF, TABLES_IN_UNIFORM, SPECTRUM)` with `WG` =
-/// `workgroup_size`.
+/// The orders of the cached pipelines: the default list with the spectrum sums, none without.
+fn default_orders(spectrum: bool) -> SpectrumOrders {
+    if spectrum {
+        SpectrumOrders::DEFAULT
+    } else {
+        SpectrumOrders::NONE
+    }
+}
+
+/// The pipeline of `module` for `(SLOTS, DOF, TABLES_IN_UNIFORM, SPECTRUM)` and the spectrum
+/// orders (`SPEC_*`) with `WG` = `workgroup_size`.
 fn compile(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     module: &wgpu::ShaderModule,
     workgroup_size: u32,
-    (slots, dof, uniform, spectrum): (u32, u32, bool, bool),
+    ((slots, dof, uniform, spectrum), orders): PipelineKey,
 ) -> wgpu::ComputePipeline {
+    let mut constants = vec![
+        ("WG", workgroup_size as f64),
+        ("SLOTS", slots as f64),
+        ("TABLES_IN_UNIFORM", uniform as u8 as f64),
+        ("DOF", dof as f64),
+        ("SPECTRUM", spectrum as u8 as f64),
+        ("SPEC_POWERS", orders.powers() as f64),
+    ];
+    constants.extend(orders.wgsl_constants());
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some("rk4"),
         layout: Some(layout),
         module,
         entry_point: Some(ENTRY_POINT),
         compilation_options: wgpu::PipelineCompilationOptions {
-            constants: &[
-                ("WG", workgroup_size as f64),
-                ("SLOTS", slots as f64),
-                ("TABLES_IN_UNIFORM", uniform as u8 as f64),
-                ("DOF", dof as f64),
-                ("SPECTRUM", spectrum as u8 as f64),
-            ],
+            constants: &constants,
             // The kernel uses no workgroup memory.
             zero_initialize_workgroup_memory: false,
         },

@@ -416,7 +416,8 @@ impl Runner {
         ctl: &Control,
     ) -> Result<Finals> {
         let sched = batch.schedule;
-        let spectrum = batch.groups.spectrum;
+        let spectrum = batch.groups.integrates_spectrum();
+        let orders = batch.groups.orders;
         sched.validate()?;
         batch.check_systems()?;
         if kernel.workgroup_size != self.limits.workgroup_size {
@@ -491,7 +492,8 @@ impl Runner {
             for pb in &plan.batches {
                 let n = pb.lanes.len();
                 let sys = pb.dof > 1;
-                let pipeline = kernel.pipeline(pb.slots, pb.dof, pb.uniform_tables, spectrum)?;
+                let pipeline =
+                    kernel.pipeline(pb.slots, pb.dof, pb.uniform_tables, (spectrum, &orders))?;
                 let real = plan.lanes[pb.lanes.clone()]
                     .iter()
                     .filter(|s| s.is_some())
@@ -559,7 +561,7 @@ impl Runner {
                             label: Some("rk4"),
                             timestamp_writes: None,
                         });
-                        pass.set_pipeline(pipeline);
+                        pass.set_pipeline(&pipeline);
                         pass.set_bind_group(0, &bufs.bind_group, &[]);
                         pass.dispatch_workgroups(gx, gy, 1);
                     }
