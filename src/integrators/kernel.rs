@@ -461,9 +461,23 @@ pub fn order_phasors<T: Real>(c: T, s: T, orders: &SpectrumOrders) -> [T; FOURIE
 /// Steps buffered between two folds of the Fourier sums on the CPU.
 const FOURIER_BATCH: usize = 32;
 
+/// The phasors of the default orders 0.5, 1, 2, 3, 4 (pairs): [`order_phasors`] for
+/// [`SpectrumOrders::DEFAULT`], written out (the same operations; the constant count lets the
+/// default path compile to the code it had before the orders were configurable).
+#[inline(always)]
+pub fn default_order_phasors<T: Real>(c: T, s: T) -> [T; 10] {
+    let two = T::from_f64(2.0);
+    let (c1, s1) = (c * c - s * s, two * c * s);
+    let (c2, s2) = (c1 * c1 - s1 * s1, two * c1 * s1);
+    let (c3, s3) = (c1 * c2 - s1 * s2, c1 * s2 + s1 * c2);
+    let (c4, s4) = (c2 * c2 - s2 * s2, two * c2 * s2);
+    [c, s, c1, s1, c2, s2, c3, s3, c4, s4]
+}
+
 /// Adds the buffered steps' x_d − shift times the order phasors to the cycle's Fourier sums,
 /// step by step in order for each sum (the same additions, in the same order, as one step at a
-/// time), one sum at a time so that its G accumulators stay in registers.
+/// time), one sum at a time so that its G accumulators stay in registers. The default orders
+/// take a path with their count fixed at compile time.
 #[inline(always)]
 fn fourier_flush<V: Vector, const G: usize>(
     cyc_f: &mut [[V; G]; FOURIER_SUMS],
@@ -472,11 +486,31 @@ fn fourier_flush<V: Vector, const G: usize>(
     n: usize,
     orders: &SpectrumOrders,
 ) {
-    let mut z = [[V::T::ZERO; FOURIER_SUMS]; FOURIER_BATCH];
-    for s in 0..n {
-        z[s] = order_phasors(cs[s][0], cs[s][1], orders);
+    if *orders == SpectrumOrders::DEFAULT {
+        let mut z = [[V::T::ZERO; 10]; FOURIER_BATCH];
+        for s in 0..n {
+            z[s] = default_order_phasors(cs[s][0], cs[s][1]);
+        }
+        fold_sums::<V, G, 10>(cyc_f, x, &z, n, 10);
+    } else {
+        let mut z = [[V::T::ZERO; FOURIER_SUMS]; FOURIER_BATCH];
+        for s in 0..n {
+            z[s] = order_phasors(cs[s][0], cs[s][1], orders);
+        }
+        fold_sums::<V, G, FOURIER_SUMS>(cyc_f, x, &z, n, orders.sums());
     }
-    for i in 0..orders.sums() {
+}
+
+/// Sums 0..`sums` (≤ N) of [`fourier_flush`] from the phasors `z` of its `n` steps.
+#[inline(always)]
+fn fold_sums<V: Vector, const G: usize, const N: usize>(
+    cyc_f: &mut [[V; G]; FOURIER_SUMS],
+    x: &[[V; G]; FOURIER_BATCH],
+    z: &[[V::T; N]; FOURIER_BATCH],
+    n: usize,
+    sums: usize,
+) {
+    for i in 0..sums.min(N) {
         let mut acc = cyc_f[i];
         for s in 0..n {
             let zi = V::splat(z[s][i]);

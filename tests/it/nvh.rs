@@ -370,3 +370,27 @@ fn campbell_natural_frequency_lines_are_the_modes() {
     }
     assert!(c.iter().any(|x| x.order == 1.0), "Ω = 1 is swept: {c:?}");
 }
+
+#[test]
+fn default_orders_fast_path_is_the_general_rule_bit_for_bit() {
+    use gearsweep::integrators::kernel::{default_order_phasors, order_phasors};
+    use gearsweep::model::layout::SpectrumOrders;
+    let o = SpectrumOrders::DEFAULT;
+    for j in 0..=1024 {
+        let t = std::f64::consts::PI * j as f64 / 1024.0;
+        let (a, b) = (
+            default_order_phasors(t.cos(), t.sin()),
+            order_phasors(t.cos(), t.sin(), &o),
+        );
+        assert!(
+            a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+            "f64, j = {j}"
+        );
+        let (c, s) = (t.cos() as f32, t.sin() as f32);
+        let (a, b) = (default_order_phasors(c, s), order_phasors(c, s, &o));
+        assert!(
+            a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+            "f32, j = {j}"
+        );
+    }
+}

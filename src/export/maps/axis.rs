@@ -406,11 +406,21 @@ impl MapAxis {
                 self.value_ticks = Some(t);
             }
         }
-        let all: Vec<f64> = self
+        let mut all: Vec<f64> = self
             .candidate_ticks()
             .into_iter()
             .filter(|&v| (0.0..=1.0).contains(&self.fraction(v)))
             .collect();
+        // Labels that are their ticks' values: those exact at 3 significant digits, where at
+        // least two are (3.08, 3.09, 3.1 rather than 3.075, 3.08, 3.085, …).
+        let exact: Vec<f64> = all
+            .iter()
+            .copied()
+            .filter(|&v| v == 0.0 || is_round(v))
+            .collect();
+        if exact.len() >= 2 {
+            all = exact;
+        }
         for step in 1..=all.len().max(1) {
             let t: Vec<f64> = all.iter().step_by(step).copied().collect();
             let b = self.label_boxes(&t, pixels, horizontal);

@@ -350,7 +350,11 @@ where
         .margin_left(30)
         .margin_right(SIDE_W.saturating_sub(30 + 36 + 100))
         .set_label_area_size(LabelAreaPosition::Right, 100)
-        .build_cartesian_2d(RangedCoordf64::from(0.0..1.0), MapAxis::linear(vlo, vhi))?;
+        .build_cartesian_2d(
+            RangedCoordf64::from(0.0..1.0),
+            // nvh (issue 25): round, distinct 3-digit labels that do not overlap.
+            MapAxis::linear(vlo, vhi).fitted(area.dim_in_pixel().1 as i32 - 80, false),
+        )?;
     let n = 256;
     bar.draw_series((0..n).map(|i| {
         let (a, b) = (
