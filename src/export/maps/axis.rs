@@ -292,7 +292,7 @@ pub(crate) fn fmt_tick3(v: f64) -> String {
 /// Round tick values (multiples of 1, 2 or 5 × 10^e) inside [lo, hi], at most `max` of them
 /// (at least two where the range allows).
 pub(crate) fn round_ticks(lo: f64, hi: f64, max: usize) -> Vec<f64> {
-    if !(hi > lo) || !lo.is_finite() || !hi.is_finite() {
+    if hi <= lo || !lo.is_finite() || !hi.is_finite() {
         return vec![];
     }
     let raw = (hi - lo) / max.max(1) as f64;
