@@ -22,6 +22,8 @@ pub struct OutputSpecs {
     pub curves: Vec<CurveSpec>,
     /// The bifurcation diagrams (`[[output.bifurcation]]`).
     pub bifurcations: Vec<BifurcationSpec>,
+    /// The Campbell diagrams and order maps (`[[output.campbell]]`, `[[output.order_map]]`).
+    pub nvh: crate::export::maps::campbell::NvhSpecs,
 }
 
 /// One `[[output.<table>]]` kind: how its tables parse, what they must name in the results
@@ -70,7 +72,76 @@ pub const OUTPUT_KINDS: &[OutputKind] = &[
         refined: false,
         redraw: "gearsweep bifurcation DIR --x COL --out FILE",
     },
+    OutputKind {
+        table: "campbell",
+        parse: parse_campbell_kind,
+        check: check_nothing,
+        draw: draw_nvh_kind,
+        refined: false,
+        redraw: "gearsweep campbell DIR --out FILE",
+    },
+    OutputKind {
+        table: "order_map",
+        parse: parse_order_map_kind,
+        check: check_nothing,
+        // Drawn with the Campbell diagrams (one pass over the table).
+        draw: draw_nothing,
+        refined: false,
+        redraw: "gearsweep campbell DIR --order-map --out FILE",
+    },
 ];
+
+/// The `[[output.<key>]]` tables of `t` alone, as an `[output]` table.
+fn only(t: &toml::Table, key: &str) -> toml::Value {
+    let mut o = toml::Table::new();
+    if let Some(v) = t.get(key) {
+        o.insert(key.into(), v.clone());
+    }
+    toml::Value::Table(o)
+}
+
+fn parse_campbell_kind(t: &toml::Table, s: &mut OutputSpecs) -> Result<()> {
+    s.nvh.campbell =
+        crate::export::maps::campbell::parse_nvh(Some(&mut only(t, "campbell")))?.campbell;
+    Ok(())
+}
+
+fn parse_order_map_kind(t: &toml::Table, s: &mut OutputSpecs) -> Result<()> {
+    s.nvh.order_maps =
+        crate::export::maps::campbell::parse_nvh(Some(&mut only(t, "order_map")))?.order_maps;
+    Ok(())
+}
+
+/// Campbell diagrams and order maps name no column of their own: they are checked on the
+/// planned table (the speed axis, the order columns, `where`) in [`check_outputs_planned`].
+fn check_nothing(_: &OutputSpecs, _: &[String]) -> Result<()> {
+    Ok(())
+}
+
+fn draw_nothing(
+    _: &Plan,
+    _: &OutputSpecs,
+    _: &Path,
+    _: &Path,
+    _: &Resonance,
+) -> Result<Vec<PathBuf>> {
+    Ok(vec![])
+}
+
+fn draw_nvh_kind(
+    _: &Plan,
+    s: &OutputSpecs,
+    dir: &Path,
+    _: &Path,
+    res: &Resonance,
+) -> Result<Vec<PathBuf>> {
+    crate::export::maps::campbell::draw_nvh(
+        &dir.join("results.csv"),
+        &s.nvh,
+        &dir.join("curves"),
+        res,
+    )
+}
 
 /// The keys of `[output]` that are the sweep's, not figure tables (`metrics` is taken out by
 /// the sweep file's reader).
@@ -180,7 +251,10 @@ impl OutputSpecs {
 
     /// Nothing to draw.
     pub fn is_empty(&self) -> bool {
-        self.maps.is_empty() && self.curves.is_empty() && self.bifurcations.is_empty()
+        self.maps.is_empty()
+            && self.curves.is_empty()
+            && self.bifurcations.is_empty()
+            && self.nvh.is_empty()
     }
 
     /// The `[[output.map]]` tables as run.json records them (`sweep.maps`).
@@ -348,7 +422,7 @@ pub fn check_outputs_planned(plan: &Plan, specs: &OutputSpecs) -> Result<()> {
     let header = columns(plan);
     check_header(specs, &header)?;
     let f = specs;
-    if f.maps.is_empty() && f.curves.is_empty() && f.bifurcations.is_empty() {
+    if f.is_empty() {
         return Ok(());
     }
     let count = if f.bifurcations.is_empty() {
@@ -417,7 +491,8 @@ pub fn check_outputs_planned(plan: &Plan, specs: &OutputSpecs) -> Result<()> {
             &samples,
         )?)
     };
-    crate::export::maps::views::check_views_on(&t, p.as_ref(), &f.curves, &f.bifurcations, &res)
+    crate::export::maps::views::check_views_on(&t, p.as_ref(), &f.curves, &f.bifurcations, &res)?;
+    crate::export::maps::campbell::check_nvh_on(&t, &f.nvh, &res)
 }
 
 /// Draws the file's maps from results.csv into `maps_dir` (PNG, SVG and the matrix as CSV).

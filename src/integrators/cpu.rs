@@ -163,14 +163,20 @@ macro_rules! isa {
                 const FRIC: bool,
             >(
                 b: Block<'_, V, G>,
-                tables: (&[V::T], &[V::T]),
-                Span { m, rb, k0, k1 }: Span,
+                (table, ftable): (&[V::T], &[V::T]),
+                Span {
+                    m,
+                    rb,
+                    k0,
+                    k1,
+                    orders,
+                }: Span,
             ) {
                 kernel::advance::<V, S, D, G, SPEC, FRIC>(
                     b.lanes,
                     b.params,
                     (b.sys, b.sp),
-                    tables,
+                    (table, ftable, &orders),
                     m,
                     rb,
                     k0,
@@ -222,7 +228,7 @@ where
         }
     }
     let total = sched.total_steps() as u32;
-    let spectrum = batch.groups.spectrum;
+    let spectrum = batch.groups.integrates_spectrum();
     type BlockResult<T> = Result<Vec<(usize, LaneState<f64>, SystemState<T>)>>;
     let results: Vec<BlockResult<T<V>>> = blocks
         .par_iter()
@@ -282,6 +288,7 @@ where
                     rb: sched.record_begin(),
                     k0: k,
                     k1: end,
+                    orders: batch.groups.orders,
                 };
                 let block = Block {
                     lanes: &mut lanes,
@@ -345,6 +352,8 @@ struct Span {
     rb: u32,
     k0: u32,
     k1: u32,
+    /// The spectrum orders (nvh, issue 25).
+    orders: crate::model::layout::SpectrumOrders,
 }
 
 /// Runs the kernel instantiation for a block's slot count (1..=3), coordinate count (1..=5)

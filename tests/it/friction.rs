@@ -1,9 +1,9 @@
 //! Issue 23: torque and power inputs, tooth friction in the dynamics, mesh efficiency.
 
+use gearsweep::case::Case;
 use gearsweep::integrators::cpu::run_batch;
 use gearsweep::integrators::Control;
 use gearsweep::model::friction::ohlendorf_loss_factor;
-use gearsweep::case::Case;
 
 /// A case of `pair` (sweeps/pairs/*.toml, or a path ending in .toml) with the given extra
 /// TOML, written to a temp file.

@@ -19,6 +19,7 @@ mod input_messages;
 mod layers;
 mod maps;
 mod microgeometry;
+mod nvh;
 mod parquet;
 mod report;
 mod run_dir;
