@@ -230,7 +230,14 @@ pub fn blame_sets(
         if let Err(e) = check(d) {
             let message = match e {
                 Error::Parse { message, .. } => message,
-                Error::Input { field, value, rule } => format!("{field} = {value}: {rule}"),
+                // A form error names its file; here the `--set` is to blame, not the file.
+                Error::Input { field, value, rule } => {
+                    let rule = match rule.rfind(" (in ") {
+                        Some(i) if rule.ends_with(')') => rule[..i].to_string(),
+                        _ => rule,
+                    };
+                    format!("{field} = {value}: {rule}")
+                }
                 other => other.to_string(),
             };
             return Err(Error::input(

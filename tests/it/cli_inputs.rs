@@ -34,7 +34,7 @@ const PAIR: &str = "[pair]\nteeth = [18, 29]\nmodule_mm = 3.0\nface_width_mm = 1
 fn pair_errors_name_the_key() {
     let dir = tempfile::tempdir().unwrap();
     for (body, want) in [
-        ("foo = 1\n", ["unknown field `foo`", "in `pair`"]),
+        ("foo = 1\n", ["`pair.foo`", "unknown key"]),
         ("teeth = \"x\"\n", ["string \"x\"", "pair.teeth"]),
         ("teeth = [-18, 29]\n", ["-18", "pair.teeth"]),
         ("teeth = [18, 29, 3]\n", ["length 3", "pair.teeth"]),
@@ -60,7 +60,7 @@ fn pair_errors_name_the_key() {
     let case = write(dir.path(), "n.toml", "pair = 3\n");
     refused(
         &["simulate", &case],
-        &["in `pair`", "[pair] table or the path"],
+        &["`pair` = 3", "[pair] table or the path"],
     );
 }
 
@@ -151,7 +151,7 @@ fn set_overrides_every_value_and_owns_its_mistakes() {
     );
     // Mistakes are blamed on --set, not on the file.
     for (set, want) in [
-        ("operating.foo=1", "unknown field `foo`"),
+        ("operating.foo=1", "operating.foo = 1: unknown key"),
         ("operating.backlash_um=abc", "string \"abc\""),
         ("operating.backlash_um.x=1", "operating.backlash_um"),
         ("nosuch=1", "neither a dotted path"),

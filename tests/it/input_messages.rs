@@ -125,7 +125,7 @@ fn modes_blames_the_set_that_breaks_the_file() {
     exits(
         &gearsweep(&["modes", f.to_str().unwrap(), "--set", "system.bogus=1"]),
         2,
-        &["--set", "system.bogus=1", "unknown field `bogus`"],
+        &["--set", "system.bogus=1", "system.bogus = 1: unknown key"],
     );
 }
 

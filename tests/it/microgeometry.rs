@@ -174,7 +174,10 @@ fn impossible_modifications_are_rejected_with_the_rule_named() {
             "must not be longer than the path of contact",
         ),
         ("root_relief_um = -3", "root_relief_um[0]"),
-        ("tip_relief = 3", "unknown field"),
+        (
+            "tip_relief = 3",
+            "`modification.tip_relief` = 3: unknown key",
+        ),
     ] {
         let f = write(
             dir.path(),
