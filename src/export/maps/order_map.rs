@@ -14,7 +14,7 @@ use std::path::Path;
 /// Decades of a log colour scale below its largest value.
 const LOG_DECADES: f64 = 4.0;
 
-/// The order map of `d` (log colour scale when `log`: [`LOG_DECADES`] decades below the
+/// The order map of `d` (log colour scale when `log`: `LOG_DECADES` decades below the
 /// largest amplitude, smaller ones at the bottom colour).
 pub struct OrderMap<'a> {
     /// The data.
